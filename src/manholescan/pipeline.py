@@ -104,7 +104,7 @@ def inspect_cloud(cloud: Cloud, config: Config | None = None, *, runner=None) ->
     result = (runner or run_method)(cloud.points, cfg, z_up=cloud.z_up)
     report = build_report(result, cloud, cfg, (time.perf_counter() - start) * 1000.0)
     outlines = [_outline(o) for o in result.objects if o.type == "manhole_cover"]
-    processed = ProcessedCloud(result.points + cloud.origin, result.plane_xyz, result.label, outlines)
+    processed = ProcessedCloud(result.points, result.plane_xyz, result.label, outlines, cloud.origin)
     return Inspection(report, processed)
 
 

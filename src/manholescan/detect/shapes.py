@@ -46,15 +46,23 @@ class CircleModel:
         return cls(model[0], float(model[1]), float(np.sqrt(np.mean(residual**2))), int(keep.sum()))
 
 
+def _solve_normal(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """Least-squares solution of a x = b (a: (n, 3), centred data) by the 3 x 3 normal equations; None if singular."""
+    try:
+        x = np.linalg.solve(a.T @ a, a.T @ b)
+    except np.linalg.LinAlgError:
+        return None
+    return x if np.isfinite(x).all() else None
+
+
 def _fit_circle(pts: np.ndarray, iterations: int) -> tuple[np.ndarray, float] | None:
     """Kasa algebraic fit, then Gauss-Newton on the geometric distances."""
     mean = pts.mean(axis=0)
     local = pts - mean
     a = np.c_[2 * local, np.ones(len(local))]
     b = (local**2).sum(axis=1)
-    try:
-        sol, *_ = np.linalg.lstsq(a, b, rcond=None)
-    except np.linalg.LinAlgError:
+    sol = _solve_normal(a, b)
+    if sol is None:
         return None
     centre = sol[:2]
     radius_sq = sol[2] + centre @ centre
@@ -63,9 +71,11 @@ def _fit_circle(pts: np.ndarray, iterations: int) -> tuple[np.ndarray, float] | 
     radius = np.sqrt(radius_sq)
     for _ in range(iterations):
         diff = local - centre
-        dist = np.maximum(np.linalg.norm(diff, axis=1), 1e-12)
+        dist = np.maximum(np.hypot(diff[:, 0], diff[:, 1]), 1e-12)
         jac = np.c_[-diff / dist[:, None], -np.ones(len(local))]
-        step, *_ = np.linalg.lstsq(jac, -(dist - radius), rcond=None)
+        step = _solve_normal(jac, radius - dist)
+        if step is None:
+            break
         centre, radius = centre + step[:2], radius + step[2]
         if np.abs(step).max() < 1e-7:
             break
@@ -95,15 +105,15 @@ class RectangleModel:
             return None
         edges = np.diff(np.vstack([hull, hull[:1]]), axis=0)
         angles = np.unique(np.mod(np.arctan2(edges[:, 1], edges[:, 0]), np.pi / 2))
-        best = None
-        for angle in angles:
-            c, s = np.cos(angle), np.sin(angle)
-            rot = hull @ np.array([[c, -s], [s, c]])
-            lo, hi = rot.min(axis=0), rot.max(axis=0)
-            area = float(np.prod(hi - lo))
-            if best is None or area < best[0]:
-                best = (area, angle, lo, hi)
-        _, angle, lo, hi = best
+        c, s = np.cos(angles), np.sin(angles)
+        # the hull in every candidate frame at once: (A, H) coordinates along and across each edge direction
+        along = hull[:, 0] * c[:, None] + hull[:, 1] * s[:, None]
+        across = hull[:, 1] * c[:, None] - hull[:, 0] * s[:, None]
+        extent = np.stack([along.max(axis=1) - along.min(axis=1), across.max(axis=1) - across.min(axis=1)], axis=1)
+        best = int(np.argmin(extent[:, 0] * extent[:, 1]))
+        angle = float(angles[best])
+        lo = np.array([along[best].min(), across[best].min()])
+        hi = np.array([along[best].max(), across[best].max()])
         c, s = np.cos(angle), np.sin(angle)
         back = np.array([[c, s], [-s, c]])
         box = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]]) @ back

@@ -10,7 +10,7 @@ from ..errors import InputError
 from ..detect import rim_points_mask, sector_fit
 from ..filters import median_filter, radius_outlier_mask, statistical_outlier_mask, voxel_downsample
 from ..measure import extreme_height_m
-from ..segment import dbscan, orient_up, plane_frame, ransac_plane, small_cluster_mask
+from ..segment import dbscan, orient_up, plane_frame, ransac_plane, small_cluster_mask, to_plane_frame
 from ..segment.plane import require_road
 from .result import FoundObject, MethodResult, Stopwatch
 
@@ -87,7 +87,7 @@ def run_paper(points: np.ndarray, cfg: Config, *, z_up: bool = False, clusterer=
         up = cfg.up if cfg.up != "auto" else ("z" if z_up else "sensor")
         plane = orient_up(plane, up=up)
         rotation, translation = plane_frame(plane, pts[kept][inliers].mean(axis=0))
-        plane_xyz = pts @ rotation.T + translation
+        plane_xyz = to_plane_frame(pts, rotation, translation)
     label[kept[inliers]] = L.ROAD_SURFACE
     counts["road"] = int(inliers.sum())
     with watch.stage("small_clusters"):

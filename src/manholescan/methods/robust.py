@@ -19,8 +19,8 @@ from .. import labels as L
 from .._checks import check_points
 from ..config import Config
 from ..detect.shapes import CircleModel, RectangleModel
-from ..segment import orient_up, plane_frame, ransac_plane
-from ..segment.grid import HeightGrid, height_grid, regrid
+from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
+from ..segment.grid import HeightGrid, fill_holes, height_grid, without_points
 from ..segment.plane import require_road
 from .result import FoundObject, MethodResult, Stopwatch
 
@@ -56,8 +56,12 @@ def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, round
     for _ in range(rounds + 1):
         if keep.sum() < 3:
             return plane
-        w = np.sqrt(weight[keep])
-        coef, *_ = np.linalg.lstsq(design[keep] * w[:, None], h[keep] * w, rcond=None)
+        a, w = design[keep], weight[keep]
+        aw = a * w[:, None]
+        try:  # the 3 x 3 normal equations: the design is centred, so they are well conditioned
+            coef = np.linalg.solve(aw.T @ a, aw.T @ h[keep])
+        except np.linalg.LinAlgError:
+            return plane
         residual = h - design @ coef
         sigma = float(np.sqrt(np.average(residual[keep] ** 2, weights=weight[keep])))
         plane = LocalPlane(coef, sigma, int(keep.sum()), origin)
@@ -94,6 +98,16 @@ def edge_midpoints(grid: HeightGrid, region: np.ndarray, across: np.ndarray | No
     return np.vstack(points) if points else np.zeros((0, 2))
 
 
+def seen_near(valid: np.ndarray, ij: np.ndarray, radius_cells: int) -> np.ndarray:
+    """For each cell index (K, 2), inside the map or not: is a valid cell within ``radius_cells`` of it?"""
+    offsets = np.argwhere(_disk(radius_cells)) - radius_cells
+    around = ij[:, None, :] + offsets[None, :, :]
+    inside = ((around >= 0) & (around < np.array(valid.shape))).all(axis=2)
+    hit = np.zeros(inside.shape, dtype=bool)
+    hit[inside] = valid[around[inside][:, 0], around[inside][:, 1]]
+    return hit.any(axis=1)
+
+
 def rim_coverage_deg(xy: np.ndarray, centre: np.ndarray) -> float:
     """Angle around ``centre`` covered by the points, in 10-degree sectors."""
     if len(xy) == 0:
@@ -104,16 +118,23 @@ def rim_coverage_deg(xy: np.ndarray, centre: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class PointHeights:
-    """The points behind a height grid: plane-frame x-y (N, 2), height (N,) and the global road refit."""
+    """The points behind a height grid: plane-frame x, y and height (N,) each, and the global road refit."""
 
-    xy: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
     height: np.ndarray
     reference: LocalPlane | None = None
 
-    def over_road(self, index: np.ndarray) -> np.ndarray:
+    def xy(self, index: np.ndarray) -> np.ndarray:
+        """Plane-frame x-y (K, 2) of the indexed points."""
+        return np.c_[self.x[index], self.y[index]]
+
+    def over_road(self, index: np.ndarray, xy: np.ndarray | None = None) -> np.ndarray:
         """Heights of the indexed points over the global road refit (the frame of the grid's heights)."""
         h = self.height[index]
-        return h if self.reference is None else h - self.reference.at(self.xy[index])
+        if self.reference is None:
+            return h
+        return h - self.reference.at(self.xy(index) if xy is None else xy)
 
 
 def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, circle: CircleModel, *,
@@ -128,17 +149,19 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     and walls, the road step); empty bins (an unseen gap) are passed over. Sectors with too few points
     keep no edge; fewer than a third of the sectors with an edge returns the input circle.
     """
-    cells = _disk_cells(grid, circle.centre, circle.radius_m + band_m + grid.cell_m)
+    cells = _disk_cells(grid, circle.centre, circle.radius_m + band_m + grid.cell_m,
+                        inner=circle.radius_m - band_m - grid.cell_m)
     if len(cells) == 0:
         return circle
     mask = np.zeros(grid.count.size, dtype=bool)
     mask[cells[:, 0] * grid.count.shape[1] + cells[:, 1]] = True
-    near = np.flatnonzero(mask[grid.cell_of])
-    d = points.xy[near] - circle.centre
+    near = np.flatnonzero(grid.per_point(mask, False))
+    near_xy = points.xy(near)
+    d = near_xy - circle.centre
     r = np.hypot(d[:, 0], d[:, 1])
     inside = np.abs(r - circle.radius_m) <= band_m
-    near, d, r = near[inside], d[inside], r[inside]
-    off = np.abs(points.over_road(near) - lid_height(points.xy[near])) > tolerance_m
+    near, near_xy, d, r = near[inside], near_xy[inside], d[inside], r[inside]
+    off = np.abs(points.over_road(near, near_xy) - lid_height(near_xy)) > tolerance_m
     sector = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
     bins = np.arange(circle.radius_m - band_m, circle.radius_m + band_m + bin_m, bin_m)
     nb = len(bins)
@@ -185,34 +208,72 @@ class Region:
     comp: np.ndarray | None = None
 
 
+def region_cells(grid: HeightGrid, comp: np.ndarray, cfg: Config) -> np.ndarray:
+    """The cells an off-road region stands for: closed and hole-filled, or the disk its arc runs around."""
+    win = bounding_window(comp, 2)
+    filled = np.zeros_like(comp)
+    filled[win] = fill_holes(ndimage.binary_closing(comp[win], EIGHT, iterations=1)) | comp[win]
+    if filled.sum() < 0.5 * hull_cell_count(comp):  # an open arc: a lid's gap ring, partly seen, or a crescent
+        filled = _disk_inside_arc(grid, comp, cfg)
+        if filled is None:
+            filled = hull_mask(comp)
+    return filled
+
+
+def bounding_window(mask: np.ndarray, pad: int) -> tuple[slice, slice]:
+    """The index window of a mask's cells, ``pad`` cells wider on every side (clipped to the map)."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
+        return slice(0, 0), slice(0, 0)
+    return (slice(max(rows[0] - pad, 0), rows[-1] + pad + 1), slice(max(cols[0] - pad, 0), cols[-1] + pad + 1))
+
+
 def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, others: np.ndarray,
                     cfg: Config, points: PointHeights | None = None) -> Region | None:
     """Local road, lid plane, outline, type and heights of one off-road region (``others``: other regions' cells).
+
+    Everything after the region's cells runs on the window of the map that the road ring can reach
+    (the region plus ``robust_ring_outer_m``): the same result as on the whole map, at a fraction of the
+    cost. The outline's seen and partial tests and the sub-cell rim look at the whole map.
+    """
+    filled = region_cells(grid, comp, cfg)
+    win = bounding_window(filled, int(np.ceil(cfg.robust_ring_outer_m / grid.cell_m)) + 2)
+    region = _measure_window(grid.crop(win), height[win], filled[win], others[win], cfg, points, grid)
+    if region is None:
+        return None
+
+    def whole(mask: np.ndarray) -> np.ndarray:
+        out = np.zeros_like(comp)
+        out[win] = mask
+        return out
+
+    return Region(whole(region.cells), region.obj, whole(region.lid), comp)
+
+
+def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, others: np.ndarray, cfg: Config,
+                    points: PointHeights | None, whole: HeightGrid) -> Region | None:
+    """_measure_region on a window ``grid`` of the ``whole`` map.
 
     The road ring takes every seen cell around the region but those of other regions, whatever its
     height: a road that the global plane cuts at a slant stays whole, and the trimmed fit drops the rest.
     """
     cell = grid.cell_m
     valid = grid.valid
-    filled = ndimage.binary_fill_holes(ndimage.binary_closing(comp, EIGHT, iterations=1)) | comp
-    hull = hull_mask(comp)
-    if filled.sum() < 0.5 * hull.sum():  # an open arc: a lid's gap ring, partly seen, or a crescent
-        filled = _disk_inside_arc(grid, comp, cfg)
-        if filled is None:
-            filled = hull
     # distances to the region in metres (one Euclidean distance transform instead of two large dilations)
     away = ndimage.distance_transform_edt(~filled) * cell
     inner = away <= cfg.robust_ring_inner_m
     outer = away <= cfg.robust_ring_outer_m
     ring = outer & ~inner & valid & ~others
     ring_ij = np.argwhere(ring)
-    if len(ring_ij) < 20:
-        ring_ij = np.argwhere(valid & ~others & ~inner)
     ring_xy = grid.centres(ring_ij)
+    ring_h, ring_w = height[tuple(ring_ij.T)], grid.count[tuple(ring_ij.T)]
+    if len(ring_ij) < 20:  # the ring is hardly seen: every seen cell of the window beyond the frame
+        ring_ij = np.argwhere(valid & ~others & ~inner)
+        ring_xy, ring_h, ring_w = grid.centres(ring_ij), height[tuple(ring_ij.T)], grid.count[tuple(ring_ij.T)]
     centre = grid.centres(np.argwhere(filled)).mean(axis=0)
     # the reference is the road around the cover, beyond its frame: the plane a straightedge laid
     # across the cover on the surrounding road gives (on an undulating road, not the tangent at the centre)
-    road = fit_height_plane(ring_xy, height[tuple(ring_ij.T)], grid.count[tuple(ring_ij.T)], centre=centre)
+    road = fit_height_plane(ring_xy, ring_h, ring_w, centre=centre)
     if road is None:
         return None
     near_ij = np.argwhere(outer & valid)
@@ -235,7 +296,7 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
         return None
     sizes = ndimage.sum_labels(np.ones_like(labels), labels, index=np.arange(1, n + 1))
     lid = labels == 1 + int(np.argmax(sizes))
-    lid = ndimage.binary_fill_holes(lid)
+    lid = fill_holes(lid)
     lid_ij = np.argwhere(lid)
     lid_xy = grid.centres(lid_ij)
 
@@ -248,13 +309,9 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
     rect = RectangleModel.from_estimate(edges if len(edges) >= 10 else lid_xy) if len(lid_ij) >= 10 else None
     shape, outline_xy = "irregular", None
     if circle is not None:
-        seen = ndimage.binary_dilation(valid, _disk(2))
         theta = np.linspace(0.0, 2 * np.pi, 72, endpoint=False)
         ring_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
-        ij = grid.cells_of(ring_xy)
-        inside_grid = (ij >= 0).all(axis=1) & (ij < np.array(valid.shape)).all(axis=1)
-        seen_frac = np.zeros(len(ij), dtype=bool)
-        seen_frac[inside_grid] = seen[tuple(ij[inside_grid].T)]
+        seen_frac = seen_near(whole.valid, whole.cells_of(ring_xy), 2)
         # fill: the seen cells of the disk that lie on the lid's plane (where a tilted lid meets the
         # road level they are road-like too, and rightly count); spill: lid cells outside the disk
         in_disk = np.linalg.norm(lid_xy - circle.centre, axis=1) <= circle.radius_m + cell
@@ -272,7 +329,7 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
         if is_circle:
             if points is not None:
                 circle = refine_circle_on_points(
-                    points, grid, lambda xy: road.at(xy) + lid_plane.at(xy), circle,
+                    points, whole, lambda xy: road.at(xy) + lid_plane.at(xy), circle,
                     tolerance_m=max(0.01, cfg.robust_lid_tolerance_m),
                 )
                 ring_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
@@ -284,8 +341,8 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
         if (cfg.square_side_min_m <= short_side and long_side <= cfg.square_side_max_m
                 and long_side <= 1.15 * short_side and rect_fill >= 0.9):
             shape, outline_xy = "square", rect.corners
-            ij = grid.cells_of(rect.corners)
-            inside_grid = (ij >= 0).all(axis=1) & (ij < np.array(valid.shape)).all(axis=1)
+            ij = whole.cells_of(rect.corners)
+            inside_grid = (ij >= 0).all(axis=1) & (ij < np.array(whole.count.shape)).all(axis=1)
             partial = bool(not inside_grid.all())
 
     kind = "manhole_cover" if shape in ("circle", "square") else "other"
@@ -307,7 +364,7 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
             mean_offset_m=mean_offset, tilt_deg=tilt, tilt_azimuth_deg=azimuth, uncertainty_m=uncertainty,
             partial=partial, polygon=rect.corners if shape == "square" else None,
         )
-        return Region(filled, obj, lid, comp)
+        return Region(filled, obj, lid)
     region_ij = np.argwhere(filled & valid)
     values = local[tuple(region_ij.T)]
     # extremes of 1 cm cell means (~1 mm noise each) over the region less its one-cell rim: a lump or a
@@ -321,7 +378,7 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
         highest_m=highest, lowest_m=lowest, centre=np.r_[grid.centres(region_ij).mean(axis=0), float(np.median(values))],
         shape="irregular",
     )
-    return Region(filled, obj, lid, comp)
+    return Region(filled, obj, lid)
 
 
 def _disk_inside_arc(grid: HeightGrid, comp: np.ndarray, cfg: Config) -> np.ndarray | None:
@@ -341,6 +398,21 @@ def _disk_inside_arc(grid: HeightGrid, comp: np.ndarray, cfg: Config) -> np.ndar
     cells = _disk_cells(grid, ring.centre, ring.radius_m)
     disk[tuple(cells.T)] = True
     return disk | comp
+
+
+def hull_cell_count(mask: np.ndarray) -> int:
+    """Number of cells inside or on the convex hull of a mask's cells (Pick's theorem: A + B/2 + 1)."""
+    ij = np.argwhere(mask)
+    if len(ij) < 4:
+        return len(ij)
+    try:
+        hull = ConvexHull(ij)
+    except QhullError:  # collinear cells
+        return len(ij)
+    corners = ij[hull.vertices]
+    step = np.abs(np.diff(np.vstack([corners, corners[:1]]), axis=0))
+    boundary = int(np.gcd(step[:, 0], step[:, 1]).sum())
+    return int(round(hull.volume + boundary / 2 + 1))
 
 
 def hull_mask(mask: np.ndarray) -> np.ndarray:
@@ -390,15 +462,17 @@ def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region
     return regions
 
 
-def _disk_cells(grid: HeightGrid, centre: np.ndarray, radius: float) -> np.ndarray:
-    """Indices of the grid cells whose centres lie within ``radius`` of ``centre``."""
+def _disk_cells(grid: HeightGrid, centre: np.ndarray, radius: float, *, inner: float = 0.0) -> np.ndarray:
+    """Indices of the grid cells whose centres lie within ``radius`` of ``centre`` (and not within ``inner``)."""
     lo = np.maximum(grid.cells_of((centre - radius)[None])[0], 0)
     hi = np.minimum(grid.cells_of((centre + radius)[None])[0] + 1, np.array(grid.count.shape))
     if (hi <= lo).any():
         return np.zeros((0, 2), dtype=np.int64)
     ii, jj = np.meshgrid(np.arange(lo[0], hi[0]), np.arange(lo[1], hi[1]), indexing="ij")
     ij = np.c_[ii.ravel(), jj.ravel()]
-    return ij[np.linalg.norm(grid.centres(ij) - centre, axis=1) <= radius]
+    d = grid.centres(ij) - centre
+    r = np.hypot(d[:, 0], d[:, 1])
+    return ij[(r <= radius) & (r >= inner)]
 
 
 def border_share(xy: np.ndarray, member: np.ndarray, *, cell_m: float = 0.02) -> float:
@@ -407,7 +481,7 @@ def border_share(xy: np.ndarray, member: np.ndarray, *, cell_m: float = 0.02) ->
     shape = tuple(ij.max(axis=0) + 2)
     seen = np.zeros(shape, dtype=bool)
     seen[ij[:, 0], ij[:, 1]] = True
-    seen = ndimage.binary_fill_holes(ndimage.binary_closing(seen, EIGHT, iterations=2))
+    seen = fill_holes(ndimage.binary_closing(seen, EIGHT, iterations=2))
     border = seen & ~ndimage.binary_erosion(seen, EIGHT, iterations=2)
     hit = np.zeros(shape, dtype=bool)
     hit[ij[member, 0], ij[member, 1]] = True
@@ -433,7 +507,7 @@ def road_plane(sample: np.ndarray, cfg: Config, rng: np.random.Generator):
     if not parallel or second_in.sum() < cfg.min_road_fraction * len(sample):
         return first, inliers
     rotation, translation = plane_frame(first, sample[inliers].mean(axis=0))
-    xy = (sample @ rotation.T + translation)[:, :2]
+    xy = to_plane_frame(sample, rotation, translation)[:, :2]
     if border_share(xy, second_in) > border_share(xy, inliers):
         return second, second_in
     return first, inliers
@@ -447,7 +521,7 @@ def border_road(grid: HeightGrid, height: np.ndarray, cfg: Config, rng: np.rando
     points than either, does not). RANSAC over the band's cell means (5 mm: ~5 sigma of a cell mean),
     then a weighted least-squares refit on its inliers.
     """
-    seen = ndimage.binary_fill_holes(grid.valid)
+    seen = fill_holes(grid.valid)
     inside = ndimage.distance_transform_edt(np.pad(seen, 1))[1:-1, 1:-1] * grid.cell_m
     band = grid.valid & (inside <= 0.08)
     ij = np.argwhere(band)
@@ -479,14 +553,13 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
         plane = orient_up(plane, up=up)
         rotation, translation = plane_frame(plane, sample[inliers].mean(axis=0))
     with watch.stage("height_map"):
-        q = pts @ rotation.T + translation
-        sane = np.abs(q[:, 2]) < cfg.robust_max_height_m
-        kept = q if sane.all() else q[sane]
-        kept_xy, kept_h = kept[:, :2], kept[:, 2]
-        grid = height_grid(kept_xy, kept_h, cell_m=cfg.robust_cell_m)
+        q = to_plane_frame(pts, rotation, translation)
+        x, y, h = q[:, 0], q[:, 1], q[:, 2]  # contiguous columns: q is column-major
+        sane = np.abs(h) < cfg.robust_max_height_m
+        grid = height_grid(x, y, h, cell_m=cfg.robust_cell_m, keep=None if sane.all() else sane)
         # second pass: points far from their cell's mean (flying pixels, outliers) leave the means
-        near = np.abs(kept_h - grid.mean.ravel()[grid.cell_of]) < 0.02
-        grid = regrid(grid, kept_h, grid.mean.shape, keep=near)
+        near = np.abs(h - grid.per_point(grid.mean, np.inf)) < 0.02
+        grid = without_points(grid, h, np.flatnonzero(~near))
     counts["cells"] = int(grid.valid.sum())
     with watch.stage("regions"):
         height = grid.mean.copy()
@@ -503,7 +576,7 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
         order = [i + 1 for i in np.argsort(-sizes) if sizes[i] >= min_cells][:6]
         big = np.isin(labels, order)
     counts["regions"] = len(order)
-    points = PointHeights(kept_xy, kept_h, global_road)
+    points = PointHeights(x, y, h, global_road)
     regions: list[Region] = []
     with watch.stage("measure"):
         for lab in order:
@@ -517,18 +590,16 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
     label_cells[candidates] = L.UNCLASSIFIED
     for region in regions:
         label_cells[region.cells] = L.MANHOLE_COVER if region.obj.type == "manhole_cover" else L.OTHER_OBJECT
-    label = np.full(len(pts), L.LOW_NOISE, dtype=np.uint8)
-    sane_idx = np.flatnonzero(sane)
-    label[sane_idx] = label_cells.ravel()[grid.cell_of]
-    label[sane_idx[~near]] = L.LOW_NOISE
+    label = grid.per_point(label_cells, L.LOW_NOISE)
+    label[~near] = L.LOW_NOISE
     # each object's points, from one cell -> region map (a cover keeps only its points near their cell mean)
     region_of_cell = np.full(grid.count.size, -1, dtype=np.int64)
     for number, region in enumerate(regions):
         region_of_cell[region.cells.ravel()] = number
-    point_region = region_of_cell[grid.cell_of]
+    point_region = grid.per_point(region_of_cell, -1)
     for number, region in enumerate(regions):
         mine = point_region == number
-        region.obj.index = sane_idx[mine & near] if region.obj.type == "manhole_cover" else sane_idx[mine]
+        region.obj.index = np.flatnonzero(mine & near if region.obj.type == "manhole_cover" else mine)
     counts["road"] = int((label == L.ROAD_SURFACE).sum())
     objects = [r.obj for r in regions]
     status, kind, value = decide_robust(objects, cfg)

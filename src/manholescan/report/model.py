@@ -60,16 +60,24 @@ class Report:
 
 @dataclass
 class ProcessedCloud:
-    """The filtered points in input coordinates, with plane-frame coordinates, height and LAS class per point.
+    """The filtered points, with plane-frame coordinates, height and LAS class per point.
 
-    ``outlines`` are the detected covers in the plane frame: dicts with ``kind`` ("circle" | "polygon"),
-    ``centre`` (x, y), ``radius``, ``vertices`` (K, 2) and ``label``.
+    ``local`` are the points recentred by ``origin`` (``points`` adds it back, when asked: a camera-rate
+    caller that never writes the cloud does not pay for the copy). ``outlines`` are the detected covers in
+    the plane frame: dicts with ``kind`` ("circle" | "polygon"), ``centre`` (x, y), ``radius``,
+    ``vertices`` (K, 2) and ``label``.
     """
 
-    points: np.ndarray
+    local: np.ndarray
     plane_xyz: np.ndarray
     label: np.ndarray
     outlines: list[dict[str, Any]] = field(default_factory=list)
+    origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def points(self) -> np.ndarray:
+        """The points in input coordinates (float64)."""
+        return self.local + self.origin if np.any(self.origin) else self.local
 
     @property
     def height_m(self) -> np.ndarray:

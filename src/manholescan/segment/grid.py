@@ -5,11 +5,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 
 @dataclass(frozen=True)
 class HeightGrid:
-    """Cells of side ``cell_m`` from ``origin`` (x, y); ``mean``/``count`` are (nx, ny); ``cell_of`` per point (-1: out)."""
+    """Cells of side ``cell_m`` from ``origin`` (x, y); ``mean``/``count`` are (nx, ny).
+
+    ``cell_of`` is each point's flat cell index, ``count.size`` for a point outside the grid.
+    """
 
     origin: np.ndarray
     cell_m: float
@@ -26,34 +30,81 @@ class HeightGrid:
         """Centres (K, 2) of the cells with indices ij (K, 2)."""
         return self.origin + (np.asarray(ij) + 0.5) * self.cell_m
 
+    def per_point(self, values: np.ndarray, outside) -> np.ndarray:
+        """A per-cell array read at every point's cell; ``outside`` for the points outside the grid."""
+        return np.append(np.asarray(values).ravel(), np.asarray(outside, dtype=np.asarray(values).dtype))[self.cell_of]
+
+    def crop(self, window: tuple[slice, slice]) -> HeightGrid:
+        """The cells of an index window as a grid of their own (same cell positions; no per-point map)."""
+        lo = np.array([window[0].start, window[1].start])
+        return HeightGrid(self.origin + lo * self.cell_m, self.cell_m, self.mean[window], self.count[window],
+                          np.zeros(0, dtype=np.int64))
+
     def cells_of(self, xy: np.ndarray) -> np.ndarray:
         """Cell indices (K, 2) of positions xy, not clipped."""
         return np.floor((np.asarray(xy) - self.origin) / self.cell_m).astype(np.int64)
 
 
-def height_grid(xy: np.ndarray, height: np.ndarray, *, cell_m: float, keep: np.ndarray | None = None) -> HeightGrid:
-    """Bin points into cells: mean height and count per cell (one bincount each, O(N)).
+def height_grid(x: np.ndarray, y: np.ndarray, height: np.ndarray, *, cell_m: float,
+                keep: np.ndarray | None = None) -> HeightGrid:
+    """Bin points (plane-frame x, y and height, 1-D each) into square cells: mean height and count per cell, O(N).
 
-    ``keep`` marks the points that enter the means (others still get a cell index). Reductions run per
-    column: on an (N, 2) array numpy's axis-0 min/max is several times slower.
+    ``keep`` marks the points that enter the grid (default: all); the others get the cell index
+    ``count.size``, one past the last cell (see ``HeightGrid.per_point``), so no column is copied to drop
+    them. The cell of a point is the truncation of its offset from the grid's origin (the smallest kept x
+    and y), which is never negative.
     """
-    if len(xy) == 0:
+    if keep is None:
+        lo, hi = np.array([x.min(), y.min()]), np.array([x.max(), y.max()])
+    else:
+        lo = np.array([np.min(v, where=keep, initial=np.inf) for v in (x, y)])
+        hi = np.array([np.max(v, where=keep, initial=-np.inf) for v in (x, y)])
+    if len(x) == 0 or not np.isfinite(lo).all():
         return HeightGrid(np.zeros(2), cell_m, np.zeros((1, 1)), np.zeros((1, 1), dtype=np.int64),
-                          np.zeros(0, dtype=np.int64))
-    x, y = xy[:, 0], xy[:, 1]
-    origin = np.array([x.min(), y.min()])
-    i = np.floor((x - origin[0]) / cell_m).astype(np.int64)
-    j = np.floor((y - origin[1]) / cell_m).astype(np.int64)
-    shape = (int(i.max()) + 1, int(j.max()) + 1)
-    return regrid(HeightGrid(origin, cell_m, np.zeros(0), np.zeros(0), i * shape[1] + j), height, shape, keep)
-
-
-def regrid(grid: HeightGrid, height: np.ndarray, shape: tuple[int, int], keep: np.ndarray | None = None) -> HeightGrid:
-    """The means and counts of a grid's cells again, from the points ``keep`` marks (same cells)."""
-    flat = grid.cell_of if keep is None else grid.cell_of[keep]
-    h = height if keep is None else height[keep]
+                          np.ones(len(x), dtype=np.int64))
+    scale = 1.0 / cell_m
+    shape = (int((hi[0] - lo[0]) * scale) + 1, int((hi[1] - lo[1]) * scale) + 1)
     size = shape[0] * shape[1]
-    count = np.bincount(flat, minlength=size)
-    total = np.bincount(flat, weights=h, minlength=size)
+    flat = _truncated(x, lo[0], scale)
+    flat *= shape[1]
+    flat += _truncated(y, lo[1], scale)
+    if keep is not None:
+        flat[~keep] = size
+    count = np.bincount(flat, minlength=size + 1)[:size]
+    total = np.bincount(flat, weights=height, minlength=size + 1)[:size]
     mean = np.divide(total, count, out=np.zeros(size), where=count > 0)
-    return HeightGrid(grid.origin, grid.cell_m, mean.reshape(shape), count.reshape(shape), grid.cell_of)
+    return HeightGrid(lo, cell_m, mean.reshape(shape), count.reshape(shape), flat)
+
+
+def _truncated(v: np.ndarray, origin: float, scale: float) -> np.ndarray:
+    """int64 of (v - origin) * scale, with one temporary."""
+    t = v - origin
+    t *= scale
+    return t.astype(np.int64)
+
+
+def fill_holes(mask: np.ndarray) -> np.ndarray:
+    """``mask`` with its holes filled: the 4-connected background parts that do not reach the border.
+
+    The same result as ``scipy.ndimage.binary_fill_holes`` (default structure), from one labelling of the
+    background instead of an iterated dilation: several times faster on a sparse map.
+    """
+    background, n = ndimage.label(~mask)
+    if n == 0:
+        return mask.copy()
+    outside = np.zeros(n + 1, dtype=bool)
+    outside[0] = True  # label 0: the mask itself
+    outside[background[0]] = outside[background[-1]] = True
+    outside[background[:, 0]] = outside[background[:, -1]] = True
+    return mask | ~outside[background]
+
+
+def without_points(grid: HeightGrid, height: np.ndarray, index: np.ndarray) -> HeightGrid:
+    """The grid's means and counts with the indexed points taken out (same cells; cost O(len(index)) + O(cells))."""
+    flat = grid.cell_of[index]
+    size = grid.count.size
+    count = grid.count.ravel() - np.bincount(flat, minlength=size + 1)[:size]
+    total = grid.mean.ravel() * grid.count.ravel() - np.bincount(flat, weights=height[index], minlength=size + 1)[:size]
+    mean = np.divide(total, count, out=np.zeros(size), where=count > 0)
+    return HeightGrid(grid.origin, grid.cell_m, mean.reshape(grid.count.shape), count.reshape(grid.count.shape),
+                      grid.cell_of)

@@ -55,6 +55,14 @@ def _draw_samples(rng: np.random.Generator, n: int, count: int, size: int) -> np
         idx[repeated] = rng.integers(0, n, size=(int(repeated.sum()), size))
 
 
+def _inlier_counts(columns: np.ndarray, normals: np.ndarray, offsets: np.ndarray, threshold_m: float) -> np.ndarray:
+    """Points (given as (3, N) columns) within ``threshold_m`` of each of B planes: (B,), in one (B, N) buffer."""
+    distance = normals @ columns
+    distance += offsets[:, None]
+    np.abs(distance, out=distance)
+    return np.count_nonzero(distance <= threshold_m, axis=1)
+
+
 def ransac_plane(
     points: np.ndarray,
     *,
@@ -75,13 +83,14 @@ def ransac_plane(
     """
     pts = check_points(points, minimum=sample_size, stage="RANSAC plane")
     n = len(pts)
+    columns = np.ascontiguousarray(pts.T)
     best_count, best = -1, None
     needed, done = max_iterations, 0
     while done < min(needed, max_iterations):
         size = min(batch, max_iterations - done)
         idx = _draw_samples(rng, n, size, sample_size)
         normals, offsets = _batch_planes(pts[idx])
-        counts = (np.abs(pts @ normals.T + offsets) <= threshold_m).sum(axis=0)
+        counts = _inlier_counts(columns, normals, offsets, threshold_m)
         top = int(np.argmax(counts))
         if counts[top] > best_count:
             best_count, best = int(counts[top]), Plane(normals[top], float(offsets[top]))
@@ -125,6 +134,16 @@ def plane_frame(plane: Plane, anchor: np.ndarray) -> tuple[np.ndarray, np.ndarra
     rotation = np.stack([x, np.cross(z, x), z])
     foot = anchor - plane.signed_distance(anchor[None])[0] * z
     return rotation, -rotation @ foot
+
+
+def to_plane_frame(points: np.ndarray, rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """Points p' = R p + t (N, 3), computed as (R P^T + t)^T: BLAS's fast path (an (N, 3) @ (3, 3) product is not).
+
+    The result is column-major (each coordinate's column is contiguous), which its users read by column.
+    """
+    out = rotation @ np.asarray(points).T
+    out += np.asarray(translation)[:, None]
+    return out.T
 
 
 def require_road(inlier_fraction: float, minimum: float) -> None:
