@@ -1,23 +1,26 @@
-"""A straightforward reference of the paper's pipeline: scikit-learn's DBSCAN on the full off-plane set.
+"""A straightforward reference of the paper's pipeline: the stages as first written, scikit-learn's DBSCAN.
 
-This is ``manholescan.methods.paper.run_paper`` "as first written": the same stage functions (voxel,
-median, statistical, radius, RANSAC, small clusters, sector fit, decision) but clustering with
+This is ``manholescan.methods.paper.run_paper`` with three stages swapped for their first, plain versions:
 
-    sklearn.cluster.DBSCAN(eps=cover_diameter_m * dbscan_eps_fraction, min_samples=dbscan_min_points)
+* clustering with ``sklearn.cluster.DBSCAN(eps=cover_diameter_m * dbscan_eps_fraction,
+  min_samples=dbscan_min_points)`` on every off-plane point, instead of the grid DBSCAN of
+  ``manholescan.segment.clusters.dbscan``. With the paper's eps (a third of a 70 cm cover, ~23 cm) on
+  5 mm voxels every neighbourhood holds thousands of points, so scikit-learn materialises tens of
+  millions of neighbour indices: it can take seconds and gigabytes per frame;
+* the median filter as first written: scipy's default k-d tree, one (N, k, 3) gather of the neighbours
+  and a sort, instead of per-axis gathers into one buffer on a tree built for these queries;
+* the radius filter as first written: the size of each point's whole ball (``query_ball_point``),
+  instead of a bounded (min_neighbours + 1)-nearest query.
 
-on every off-plane point, instead of the grid DBSCAN of ``manholescan.segment.clusters.dbscan``. With the
-paper's eps (a third of a 70 cm cover, ~23 cm) on 5 mm voxels every neighbourhood holds thousands of
-points, so scikit-learn materialises tens of millions of neighbour indices: it can take seconds and
-gigabytes per frame. ``benchmarks/bench_frame.py`` runs it beside ``--method paper`` to measure the
+Everything else (voxel grid, statistical filter, RANSAC, small clusters, sector fit, decision) is
+``run_paper`` itself. ``benchmarks/bench_frame.py`` runs it beside ``--method paper`` to measure the
 speed-up as a ratio on the same frames and to check that both give the same decisions.
-
-Everything but the clustering is ``run_paper`` itself (its ``clusterer`` argument), so the comparison
-measures the DBSCAN and nothing else.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from manholescan.config import Config
 from manholescan.io import Cloud
@@ -36,9 +39,45 @@ def sklearn_dbscan(points: np.ndarray, *, eps_m: float, min_points: int) -> np.n
     return DBSCAN(eps=eps_m, min_samples=min_points).fit(points).labels_.astype(np.int64)
 
 
+def median_filter_first(points: np.ndarray, radius_m: float, *, max_neighbours: int = 64) -> np.ndarray:
+    """The spherical median filter (eq. 1-3) as first written: k nearest within the radius, gathered and sorted."""
+    pts = np.asarray(points, dtype=np.float64)
+    if len(pts) == 0:
+        return pts.copy()
+    k = min(max_neighbours, len(pts))
+    tree = cKDTree(pts)
+    out = np.empty_like(pts)
+    block = 50_000
+    for start in range(0, len(pts), block):
+        chunk = pts[start : start + block]
+        dist, idx = tree.query(chunk, k=k, distance_upper_bound=radius_m)
+        dist, idx = dist.reshape(len(chunk), k), idx.reshape(len(chunk), k)
+        inside = dist < radius_m
+        neighbours = pts[np.where(inside, idx, 0)]
+        neighbours[~inside] = np.inf
+        neighbours.sort(axis=1)
+        count = inside.sum(axis=1)
+        lo = ((count - 1) // 2)[:, None, None].repeat(3, axis=2)
+        hi = (count // 2)[:, None, None].repeat(3, axis=2)
+        low = np.take_along_axis(neighbours, lo, axis=1)[:, 0]
+        high = np.take_along_axis(neighbours, hi, axis=1)[:, 0]
+        out[start : start + block] = 0.5 * (low + high)
+    return out
+
+
+def radius_mask_first(points: np.ndarray, *, radius_m: float, min_neighbours: int) -> np.ndarray:
+    """The radius filter (3.2.4) as first written: count every point's whole ball."""
+    pts = np.asarray(points, dtype=np.float64)
+    if len(pts) == 0:
+        return np.zeros(0, dtype=bool)
+    counts = cKDTree(pts).query_ball_point(pts, r=radius_m, return_length=True)
+    return counts - 1 >= min_neighbours
+
+
 def run_reference(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> MethodResult:
-    """``--method paper`` with scikit-learn's DBSCAN on the full off-plane set."""
-    return run_paper(points, cfg, z_up=z_up, clusterer=sklearn_dbscan)
+    """``--method paper`` with the first-written median and radius filters and scikit-learn's DBSCAN."""
+    return run_paper(points, cfg, z_up=z_up, clusterer=sklearn_dbscan, median=median_filter_first,
+                     radius=radius_mask_first)
 
 
 def inspect_cloud_reference(cloud: Cloud, config: Config | None = None) -> Inspection:

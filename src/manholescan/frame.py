@@ -46,12 +46,13 @@ _lock = threading.Lock()
 
 
 def pixel_offsets(intrinsics: Intrinsics, shape: tuple[int, int] | None = None) -> np.ndarray:
-    """Read-only (H*W, 3) table of ``(u - cx, v - cy, 1)`` per pixel, row-major, cached (LRU).
+    """Read-only (H*W, 3) table of ``(u - cx, v - cy, 1)`` per pixel, row-major pixels, cached (LRU).
 
     Divided by ``(fx, fy, 1)`` a row is the pixel's ray direction ``(x/z, y/z, 1)``; the division is
     left to back-projection so that its points are bit-identical to ``depth_to_points`` (and
     ``inspect_frame(depth)`` gives exactly the report of ``inspect(depth_png)``). ``shape`` is (H, W),
-    default the intrinsics' height and width. The same (H, W, cx, cy) give the same array object until
+    default the intrinsics' height and width. The table is column-major (the transpose of a (3, H*W)
+    array). The same (H, W, cx, cy) give the same array object until
     it falls out of the cache (``RAY_CACHE_SIZE`` entries).
     """
     h, w = (intrinsics.height, intrinsics.width) if shape is None else (int(shape[0]), int(shape[1]))
@@ -61,12 +62,12 @@ def pixel_offsets(intrinsics: Intrinsics, shape: tuple[int, int] | None = None) 
         if table is not None:
             _rays.move_to_end(key)
             return table
-    table = np.empty((h * w, 3), dtype=np.float64)
-    grid = table.reshape(h, w, 3)
-    grid[:, :, 0] = (np.arange(w, dtype=np.float64) - intrinsics.cx)[None, :]
-    grid[:, :, 1] = (np.arange(h, dtype=np.float64) - intrinsics.cy)[:, None]
-    table[:, 2] = 1.0
-    table.flags.writeable = False
+    rows = np.empty((3, h, w), dtype=np.float64)  # stored per coordinate: back-projection reads it by row
+    rows[0] = (np.arange(w, dtype=np.float64) - intrinsics.cx)[None, :]
+    rows[1] = (np.arange(h, dtype=np.float64) - intrinsics.cy)[:, None]
+    rows[2] = 1.0
+    rows.flags.writeable = False
+    table = rows.reshape(3, h * w).T
     with _lock:
         table = _rays.setdefault(key, table)  # another thread may have built it meanwhile
         _rays.move_to_end(key)
@@ -117,10 +118,14 @@ def _depth_points(depth: np.ndarray, intrinsics: Intrinsics | Mapping[str, Any])
         z = np.take(flat, index) * float(intr.depth_scale)
     if len(index) == 0:
         raise InputError("depth image has no valid (non-zero, finite) pixels")
-    points = np.take(pixel_offsets(intr, depth.shape), index, axis=0)  # np.take: ~4x faster than [index]
-    points *= z[:, None]
-    points /= (intr.fx, intr.fy, 1.0)  # ((u - cx) * z / fx, ...): the same bits as depth_to_points
-    return Cloud(points=points, format="depth_array", z_up=False, grid_shape=depth.shape, pixel_index=index)
+    rays = pixel_offsets(intr, depth.shape).T  # (3, H*W), each row contiguous
+    columns = np.empty((3, len(index)))  # the points, column-major: what the methods read
+    for axis, focal in ((0, intr.fx), (1, intr.fy)):
+        np.take(rays[axis], index, out=columns[axis], mode="clip")  # indices are valid: no bounds pass
+        columns[axis] *= z
+        columns[axis] /= focal  # ((u - cx) * z / fx, ...): the same bits as depth_to_points
+    columns[2] = z
+    return Cloud(points=columns.T, format="depth_array", z_up=False, grid_shape=depth.shape, pixel_index=index)
 
 
 def _point_cloud(points: np.ndarray, z_up: bool) -> Cloud:

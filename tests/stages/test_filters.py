@@ -67,3 +67,29 @@ def test_radius_filter_drops_isolated_points_and_keeps_the_surface():
     assert not keep[-2:].any()
     interior = (np.abs(surface[:, :2] - 0.15) < 0.13).all(axis=1)
     assert keep[: len(surface)][interior].all()  # straight edges keep ~14 neighbours, corners ~8
+
+
+def test_radius_filter_equals_counting_the_whole_ball():
+    rng = np.random.default_rng(3)
+    pts = np.r_[grid_plane(spacing=0.006, size=0.3, noise=0.002), rng.uniform(0, 0.3, (200, 3))]
+    counts = cKDTree(pts).query_ball_point(pts, r=0.015, return_length=True) - 1
+    for minimum in (1, 5, 12, 30):
+        np.testing.assert_array_equal(radius_outlier_mask(pts, radius_m=0.015, min_neighbours=minimum),
+                                      counts >= minimum)
+
+
+def test_radius_filter_counts_a_neighbour_exactly_at_the_radius():
+    pts = np.array([[0.0, 0.0, 0.0], [0.25, 0.0, 0.0], [5.0, 0.0, 0.0]])  # 0.25 is exact in binary
+    keep = radius_outlier_mask(pts, radius_m=0.25, min_neighbours=1)
+    assert keep.tolist() == [True, True, False]
+    assert not radius_outlier_mask(pts[:1], radius_m=0.25, min_neighbours=1).any()  # fewer points than needed
+
+
+def test_median_filter_over_several_blocks_matches_brute_force():
+    rng = np.random.default_rng(4)
+    pts = np.r_[grid_plane(noise=0.002, size=0.12, spacing=0.004), rng.uniform(0, 0.12, (40, 3))]
+    out = median_filter(pts, 0.012, block=97)  # blocks of 97 points: the last one is short
+    inside = cKDTree(pts).query_ball_point(pts, 0.012)
+    for i in range(0, len(pts), 7):
+        idx = [j for j in inside[i] if np.linalg.norm(pts[j] - pts[i]) < 0.012]
+        np.testing.assert_allclose(out[i], np.median(pts[idx], axis=0), rtol=0, atol=1e-15)

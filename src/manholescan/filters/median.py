@@ -3,37 +3,35 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .._checks import check_points
+from ._tree import BLOCK, kd_tree, nearest_in_blocks
 
 
-def median_filter(points: np.ndarray, radius_m: float, *, max_neighbours: int = 64) -> np.ndarray:
+def median_filter(points: np.ndarray, radius_m: float, *, max_neighbours: int = 64, block: int = BLOCK) -> np.ndarray:
     """Replace each point by the per-axis median of the points in the open sphere of ``radius_m`` (eq. 1-3).
 
-    The sphere includes the point itself. At most ``max_neighbours`` nearest points enter the median;
-    on a 0.5 cm voxel grid a 1 cm sphere holds at most 33 grid points, so the default never truncates
-    there. Cost: one k-nearest query, memory N x max_neighbours x 3 floats, done in blocks.
+    The sphere includes the point itself. At most ``max_neighbours`` nearest points enter the median
+    (on the paper's 0.5 cm voxels a 1.5 cm sphere holds ~50, so a few rows in a hundred are cut to their
+    64 nearest). Cost: one k-nearest query per point, then per axis a gather of the neighbours'
+    coordinate and a sort of each row, in blocks of ``block`` points (memory block x max_neighbours).
     """
     pts = check_points(points)
     if len(pts) == 0:
         return pts.copy()
     k = min(max_neighbours, len(pts))
-    tree = cKDTree(pts)
+    columns = [np.ascontiguousarray(pts[:, axis]) for axis in range(3)]
     out = np.empty_like(pts)
-    block = 50_000
-    for start in range(0, len(pts), block):
-        chunk = pts[start : start + block]
-        dist, idx = tree.query(chunk, k=k, distance_upper_bound=radius_m)
-        dist, idx = dist.reshape(len(chunk), k), idx.reshape(len(chunk), k)
-        inside = dist < radius_m
-        neighbours = pts[np.where(inside, idx, 0)]
-        neighbours[~inside] = np.inf
-        neighbours.sort(axis=1)
-        count = inside.sum(axis=1)
-        lo = ((count - 1) // 2)[:, None, None].repeat(3, axis=2)
-        hi = (count // 2)[:, None, None].repeat(3, axis=2)
-        low = np.take_along_axis(neighbours, lo, axis=1)[:, 0]
-        high = np.take_along_axis(neighbours, hi, axis=1)[:, 0]
-        out[start : start + block] = 0.5 * (low + high)
+    for start, dist, idx in nearest_in_blocks(kd_tree(pts), pts, k, bound=radius_m, block=block):
+        outside = dist >= radius_m
+        idx[outside] = 0  # missing neighbours (index N) read any point, then become +inf
+        count = k - outside.sum(axis=1)
+        rows = np.arange(len(idx))
+        lo, hi = (count - 1) // 2, count // 2
+        values = np.empty(idx.shape)  # one buffer for the three axes
+        for axis, column in enumerate(columns):
+            np.take(column, idx, out=values, mode="clip")  # indices are valid: "clip" skips the bounds pass
+            values[outside] = np.inf
+            values.sort(axis=1)
+            out[start : start + len(idx), axis] = 0.5 * (values[rows, lo] + values[rows, hi])
     return out

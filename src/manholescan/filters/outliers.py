@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .._checks import check_points
+from ._tree import kd_tree, nearest_in_blocks
 
 
 def statistical_outlier_mask(points: np.ndarray, *, k: int = 20, multiplier: float = 1.817) -> np.ndarray:
@@ -16,8 +16,9 @@ def statistical_outlier_mask(points: np.ndarray, *, k: int = 20, multiplier: flo
     Cost: one (k+1)-nearest query.
     """
     pts = check_points(points, minimum=k + 1, stage="statistical filter")
-    dist, _ = cKDTree(pts).query(pts, k=k + 1)
-    mean_distance = dist[:, 1:].mean(axis=1)
+    mean_distance = np.empty(len(pts))
+    for start, dist, _ in nearest_in_blocks(kd_tree(pts), pts, k + 1):
+        mean_distance[start : start + len(dist)] = dist[:, 1:].mean(axis=1)
     mu, sigma = mean_distance.mean(), mean_distance.std()
     return mean_distance <= mu + multiplier * sigma
 
@@ -25,11 +26,18 @@ def statistical_outlier_mask(points: np.ndarray, *, k: int = 20, multiplier: flo
 def radius_outlier_mask(points: np.ndarray, *, radius_m: float, min_neighbours: int) -> np.ndarray:
     """True for points with at least ``min_neighbours`` other points within ``radius_m`` (3.2.4).
 
-    Cost: one ball count per point (no neighbour lists are kept).
+    Cost: one (min_neighbours + 1)-nearest query bounded at the radius: a point passes when its
+    (min_neighbours + 1)-th nearest point (itself first) lies within ``radius_m`` -- the same test as
+    counting the whole ball, without visiting the rest of it.
     """
     pts = check_points(points)
     if len(pts) == 0:
         return np.zeros(0, dtype=bool)
-    tree = cKDTree(pts)
-    counts = tree.query_ball_point(pts, r=radius_m, return_length=True)
-    return counts - 1 >= min_neighbours
+    k = min_neighbours + 1
+    if len(pts) < k:
+        return np.zeros(len(pts), dtype=bool)
+    keep = np.empty(len(pts), dtype=bool)
+    # the bound is exclusive: one step above radius_m, so a neighbour at exactly radius_m counts, as in a ball
+    for start, dist, _ in nearest_in_blocks(kd_tree(pts), pts, k, bound=np.nextafter(radius_m, np.inf)):
+        keep[start : start + len(dist)] = dist[:, -1] <= radius_m
+    return keep

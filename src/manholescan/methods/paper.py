@@ -48,11 +48,13 @@ def decide(structure_height_m: float, clusters: list[FoundObject], cfg: Config) 
     return status, "other", tallest.height_m
 
 
-def run_paper(points: np.ndarray, cfg: Config, *, z_up: bool = False, clusterer=dbscan) -> MethodResult:
+def run_paper(points: np.ndarray, cfg: Config, *, z_up: bool = False, clusterer=dbscan, median=median_filter,
+              radius=radius_outlier_mask) -> MethodResult:
     """Run the paper's pipeline on an (N, 3) cloud in metres (recentred); raises InputError on unusable input.
 
-    ``clusterer(points, eps_m=, min_points=)`` is the DBSCAN used (benchmarks/reference_paper.py passes
-    scikit-learn's, to measure ours against it on the same stages).
+    ``clusterer(points, eps_m=, min_points=)``, ``median(points, radius_m)`` and ``radius(points,
+    radius_m=, min_neighbours=)`` are the DBSCAN, median and radius filter used
+    (benchmarks/reference_paper.py passes straightforward versions, to measure ours against them).
     """
     watch, counts = Stopwatch(), {"input": len(points)}
     rng = np.random.default_rng(cfg.seed)
@@ -60,14 +62,14 @@ def run_paper(points: np.ndarray, cfg: Config, *, z_up: bool = False, clusterer=
         pts, _ = voxel_downsample(points, cfg.voxel_size_m)
     counts["voxel"] = len(pts)
     with watch.stage("median"):
-        pts = median_filter(pts, cfg.median_radius_m)
+        pts = median(pts, cfg.median_radius_m)
     label = np.full(len(pts), L.UNCLASSIFIED, dtype=np.uint8)
     with watch.stage("statistical"):
         keep = statistical_outlier_mask(pts, k=cfg.sor_k, multiplier=cfg.sor_multiplier)
     counts["statistical"] = int(keep.sum())
     with watch.stage("radius"):
         kept = np.flatnonzero(keep)
-        keep[kept] = radius_outlier_mask(
+        keep[kept] = radius(
             pts[kept], radius_m=cfg.radius_filter_radius_m, min_neighbours=cfg.radius_filter_min_neighbours
         )
     counts["radius"] = int(keep.sum())
