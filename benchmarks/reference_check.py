@@ -72,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--work", type=Path, default=HERE / ".work")
     parser.add_argument("--n", type=int, default=None, help="the first N scenes only (default: all)")
+    parser.add_argument("--every", type=int, default=1, help="every K-th scene only (default: all)")
     parser.add_argument("--output", type=Path, default=HERE / "REFERENCE_CHECK.md")
     args = parser.parse_args(argv)
     _limit_threads()
@@ -81,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     from manholescan.benchmark import BENCHMARK_SCENES, BENCHMARK_SEED, ensure_dataset, scene_files
 
     truth = ensure_dataset(args.work / "scenes", n=BENCHMARK_SCENES, seed=BENCHMARK_SEED)
-    files = [str(f) for f in scene_files(truth)][: args.n]
+    files = [str(f) for f in scene_files(truth)][: args.n][:: args.every]
     start = time.perf_counter()
     rows = []
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
@@ -99,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     lines = [
         "# `--method paper` vs the reference on the benchmark set",
         "",
-        f"Written by `python benchmarks/reference_check.py --workers {args.workers}` on "
+        f"Written by `python benchmarks/reference_check.py --workers {args.workers}"
+        f"{'' if args.every == 1 else f' --every {args.every}'}` on "
         f"{time.strftime('%Y-%m-%d %H:%M')} (Python {platform.python_version()}, {args.workers} worker processes "
         f"on this 2-core machine, one BLAS thread each), {time.perf_counter() - start:.0f} s. The reference is "
         "benchmarks/reference_paper.py: the median and radius filters as first written and scikit-learn's "
