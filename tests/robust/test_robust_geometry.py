@@ -118,3 +118,24 @@ def test_one_cover_seen_from_two_mounts_gives_heights_within_2_mm(offset_m):
         heights.append(result.height_m)
     assert abs(heights[0] - heights[1]) < 0.002, heights
     assert abs(heights[0] - scene_a.truth()["true_height_cm"] / 100) < 0.002
+
+
+@pytest.mark.parametrize("offset_m", [-0.02, -0.003, 0.015])
+def test_noisy_rim_gives_diameter_within_1_percent_and_centre_within_1_cm(offset_m):
+    """Depth noise pushes lid points outwards along slanted rays; the rim must not grow with it."""
+    from manholescan.io import Cloud
+    from manholescan.pipeline import inspect_cloud
+    from manholescan.simulate import Camera, simulate_points
+    from manholescan.simulate.catalogue import make_scene
+
+    camera = Camera(height_m=1.1, pitch_deg=62.0)
+    scene = make_scene("cover", np.random.default_rng(11), camera=camera, offset_m=offset_m, radius_m=0.32,
+                       undulation_amplitude_m=0.0)
+    points, _ = simulate_points(scene, rng=np.random.default_rng(2))
+    report = inspect_cloud(Cloud(points), CFG).report
+    covers = [o for o in report.objects if o.type == "manhole_cover"]
+    assert covers and covers[0].shape == "circle", [o.type for o in report.objects]
+    truth = scene.truth()
+    assert abs(covers[0].radius_m - truth["radius_m"]) / truth["radius_m"] < 0.01
+    centre = np.array([truth["cover_cx_m"], truth["cover_cy_m"], truth["cover_cz_m"]])
+    assert np.linalg.norm(np.array(covers[0].centre_m) - centre) < 0.01

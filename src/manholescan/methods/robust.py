@@ -138,16 +138,22 @@ class PointHeights:
 
 
 def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, circle: CircleModel, *,
-                            band_m: float = 0.02, tolerance_m: float = 0.01, bin_m: float = 0.002,
-                            sectors: int = 72) -> CircleModel:
-    """Sub-cell rim: per angular sector, where points stop lying on the lid plane; a circle through those.
+                            band_m: float = 0.02, tolerance_m: float = 0.01, top_m: float = 0.003,
+                            bin_m: float = 0.002, sectors: int = 72, inner_bins: int = 5) -> CircleModel:
+    """Sub-cell rim: per angular sector, how far the lid's top surface reaches; a circle through those edges.
 
-    ``lid_height(xy)`` is the lid plane in the points' height frame. In each sector, of the points
-    within ``band_m`` of the cell-based circle, those within ``tolerance_m`` of the lid plane are the
-    lid's; going outwards in ``bin_m`` radial bins (a depth camera samples the lid every 2-4 mm), the lid
-    ends at the last lid point before the first bin where most points are off the lid (the gap's floor
-    and walls, the road step); empty bins (an unseen gap) are passed over. Sectors with too few points
-    keep no edge; fewer than a third of the sectors with an edge returns the input circle.
+    ``lid_height(xy)`` is the lid plane in the points' height frame. In each sector, of the points within
+    ``band_m`` of the cell-based circle, those within ``tolerance_m`` of the lid plane are the lid's.
+    Going outwards in ``bin_m`` radial bins (a depth camera samples the lid every 2-4 mm), the lid has
+    ended by the first bin where a quarter or more of the points, and at least two, are off it (the
+    gap's floor and walls, the road step: a lone flying pixel does not end it); empty bins (an unseen
+    gap) are passed over. The edge is then found from how many points lie on the lid's top surface
+    (within ``top_m`` of its plane, above the gap's walls) up to that bin, against their density in the
+    first ``inner_bins`` bins, which lie on the lid: E = sqrt(a^2 + (b^2 - a^2) n / n_inner) for a
+    wedge. Depth noise moves points both ways along the rim and keeps their number, so this extent
+    is not pushed outwards as the farthest lid point is (sectors without that density use it).
+    Sectors with too few points keep no edge; fewer than a third of the sectors with an edge returns
+    the input circle.
     """
     cells = _disk_cells(grid, circle.centre, circle.radius_m + band_m + grid.cell_m,
                         inner=circle.radius_m - band_m - grid.cell_m)
@@ -161,21 +167,23 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     r = np.hypot(d[:, 0], d[:, 1])
     inside = np.abs(r - circle.radius_m) <= band_m
     near, near_xy, d, r = near[inside], near_xy[inside], d[inside], r[inside]
-    off = np.abs(points.over_road(near, near_xy) - lid_height(near_xy)) > tolerance_m
+    deviation = np.abs(points.over_road(near, near_xy) - lid_height(near_xy))
+    lid = deviation <= tolerance_m
     sector = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
     bins = np.arange(circle.radius_m - band_m, circle.radius_m + band_m + bin_m, bin_m)
     nb = len(bins)
     key = sector * nb + np.clip(np.digitize(r, bins) - 1, 0, nb - 1)
-    lid = ~off
-    total = np.bincount(key, minlength=sectors * nb).reshape(sectors, nb)
-    on_lid = np.bincount(key, weights=lid, minlength=sectors * nb).reshape(sectors, nb)
+
+    def per_bin(weights=None) -> np.ndarray:
+        return np.bincount(key, weights=weights, minlength=sectors * nb).reshape(sectors, nb)
+
+    total, on_lid, on_top = per_bin(), per_bin(lid), per_bin(deviation <= top_m)
+    off_lid = total - on_lid
     far = np.full(sectors * nb, -np.inf)
     np.maximum.at(far, key[lid], r[lid])
     far = far.reshape(sectors, nb)
-    # going outwards, the lid ends where most points of a radial bin stop lying on it: sparse flying
-    # pixels in the gap, a few lid-like, do not carry the edge across the gap
     good = total > 0
-    bad = good & (on_lid < 0.5 * total)
+    bad = good & (off_lid >= 0.25 * total) & (off_lid >= 2)
     column = np.arange(nb)
     stop = np.where(bad.any(axis=1), bad.argmax(axis=1), nb)
     usable = good & (column[None, :] < stop[:, None])
@@ -183,11 +191,17 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     first = usable.argmax(axis=1)
     last = nb - 1 - usable[:, ::-1].argmax(axis=1)
     counts_on = on_lid.sum(axis=1)
-    counts_off = total.sum(axis=1) - counts_on
-    keep = has & (first <= 2) & (counts_on >= 5) & (counts_off >= 5)
+    keep = has & (first <= 2) & (counts_on >= 5) & (total.sum(axis=1) - counts_on >= 5)
     rows = np.flatnonzero(keep)
     edge_r = far[rows, last[rows]]
     edge_r = np.where(np.isfinite(edge_r), edge_r, bins[last[rows]])
+    # the extent of the lid's top surface from its point count (up to and with the stop bin)
+    a, b = bins[0], bins[inner_bins]
+    n_inner = on_top[:, :inner_bins].sum(axis=1)
+    n_edge = (on_top * (column[None, :] <= np.minimum(stop, nb - 1)[:, None])).sum(axis=1)
+    dense = (n_inner >= 5) & good[:, :inner_bins].all(axis=1)
+    extent = np.sqrt(a * a + (b * b - a * a) * n_edge / np.maximum(n_inner, 1))
+    edge_r = np.where(dense[rows], extent[rows], edge_r)
     angle = -np.pi + (rows + 0.5) * 2 * np.pi / sectors
     edges = circle.centre + edge_r[:, None] * np.c_[np.cos(angle), np.sin(angle)]
     if len(edges) < sectors // 3:
@@ -273,7 +287,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     centre = grid.centres(np.argwhere(filled)).mean(axis=0)
     # the reference is the road around the cover, beyond its frame: the plane a straightedge laid
     # across the cover on the surrounding road gives (on an undulating road, not the tangent at the centre)
-    road = fit_height_plane(ring_xy, ring_h, ring_w, centre=centre)
+    road = fit_height_plane(ring_xy, ring_h, np.ones(len(ring_h)), centre=centre)
     if road is None:
         return None
     near_ij = np.argwhere(outer & valid)
