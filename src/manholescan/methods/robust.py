@@ -48,7 +48,12 @@ class LocalPlane:
 
 def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, rounds: int = 2,
                      centre: np.ndarray | None = None) -> LocalPlane | None:
-    """Weighted least-squares plane h(x, y), refit without residuals over max(2.5 sigma, 2 mm)."""
+    """Weighted least-squares plane h(x, y), refit on the residuals within max(2.5 robust sigmas, 2 mm) of their median.
+
+    The robust sigma is 1.4826 x the median absolute deviation: a first fit through a lid and the frame
+    ring beside it (a fifth of the cells, centimetres apart) has a standard deviation that keeps both,
+    while the median and MAD follow the majority and drop the frame.
+    """
     origin = xy.mean(axis=0) if centre is None else np.asarray(centre, dtype=np.float64)
     design = np.c_[xy - origin, np.ones(len(xy))]
     keep = np.ones(len(h), dtype=bool)
@@ -65,7 +70,9 @@ def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, round
         residual = h - design @ coef
         sigma = float(np.sqrt(np.average(residual[keep] ** 2, weights=weight[keep])))
         plane = LocalPlane(coef, sigma, int(keep.sum()), origin)
-        keep = np.abs(residual) <= max(2.5 * sigma, 0.002)
+        middle = float(np.median(residual[keep]))
+        spread = 1.4826 * float(np.median(np.abs(residual[keep] - middle)))
+        keep = np.abs(residual - middle) <= max(2.5 * spread, 0.002)
     return plane
 
 
