@@ -1,4 +1,4 @@
-"""The ``manholescan`` command: a thin layer over the library (inspect, batch, evaluate, simulate, demo)."""
+"""The ``manholescan`` command: a thin layer over the library (inspect, batch, evaluate, simulate, bench, demo)."""
 
 from __future__ import annotations
 
@@ -186,6 +186,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_simulate)
 
+    p = sub.add_parser("bench", help="per-frame speed and memory of both methods (benchmarks/bench_frame.py)",
+                       description="Runs benchmarks/bench_frame.py of this source checkout with the options given "
+                                   "(e.g. --quick, --settings one, --output FILE); see its --help.")
+    p.add_argument("bench_args", nargs=argparse.REMAINDER, metavar="OPTION", help="options of bench_frame.py")
+    p.set_defaults(func=cmd_bench)
+
     p = sub.add_parser("demo", help="simulate a few scenes, inspect them, write the pictures")
     p.add_argument("--out", default="manholescan-demo", metavar="DIR")
     p.add_argument("--seed", type=int, default=0)
@@ -193,9 +199,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def bench_script() -> Path:
+    """benchmarks/bench_frame.py of the source checkout this package runs from."""
+    return Path(__file__).resolve().parents[2] / "benchmarks" / "bench_frame.py"
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """``manholescan bench``: run the frame benchmark script (it needs the repository's benchmarks/ folder)."""
+    import subprocess
+
+    script = bench_script()
+    if not script.is_file():
+        raise InputError(f"manholescan bench runs benchmarks/bench_frame.py of a source checkout, and there is "
+                         f"none at {script} (clone the repository and install it with pip install -e .)")
+    return subprocess.call([sys.executable, str(script), *args.bench_args])
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: one clear line and exit 2 for bad input, exit 1 for an internal error."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra and args.command != "bench":
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    if args.command == "bench":  # every option is the benchmark script's
+        args.bench_args = extra + list(args.bench_args)
     try:
         return int(args.func(args))
     except InputError as exc:

@@ -133,11 +133,11 @@ def test_bad_input_raises_input_error(frame, make, message):
     assert message in str(info.value)
 
 
-def test_bench_frame_quick_runs(tmp_path):
-    """The benchmark script runs end to end (--quick) and prints its table; no timing is asserted."""
+def test_bench_frame_quick_runs_through_manholescan_bench(tmp_path):
+    """`manholescan bench` runs the benchmark script end to end (--quick) and prints its table; no timing is asserted."""
     out = tmp_path / "PERFORMANCE.md"
     proc = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / "bench_frame.py"), "--quick", "--output", str(out)],
+        [sys.executable, "-m", "manholescan", "bench", "--quick", "--output", str(out)],
         capture_output=True, text=True, timeout=180, cwd=tmp_path,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -172,3 +172,12 @@ def test_far_away_points_are_recentred(frame):
     assert cloud.origin.tolist() != [0.0, 0.0, 0.0] and cloud.z_up
     np.testing.assert_allclose(cloud.points + cloud.origin, points + [5e5, 4e6, 0.0], rtol=0, atol=1e-9)
     assert frame_cloud(points).points is points  # float64 points in metres are not copied
+
+
+def test_bench_without_a_source_checkout_is_one_line(monkeypatch, tmp_path, capsys):
+    from manholescan import cli
+
+    monkeypatch.setattr(cli, "bench_script", lambda: tmp_path / "benchmarks" / "bench_frame.py")
+    assert cli.main(["bench", "--quick"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "source checkout" in err[0]
