@@ -139,3 +139,25 @@ def test_noisy_rim_gives_diameter_within_1_percent_and_centre_within_1_cm(offset
     assert abs(covers[0].radius_m - truth["radius_m"]) / truth["radius_m"] < 0.01
     centre = np.array([truth["cover_cx_m"], truth["cover_cy_m"], truth["cover_cz_m"]])
     assert np.linalg.norm(np.array(covers[0].centre_m) - centre) < 0.01
+
+
+def test_outline_cells_of_a_rotated_square_and_a_circle():
+    from manholescan.methods.result import FoundObject
+    from manholescan.methods.robust import outline_cells
+    from manholescan.segment.grid import HeightGrid
+
+    grid = HeightGrid(np.zeros(2), 0.01, np.zeros((100, 100)), np.ones((100, 100), dtype=np.int64),
+                      np.zeros(0, dtype=np.int64))
+    centre, a = np.array([0.5, 0.5]), np.radians(20.0)
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    corners = centre + (np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * 0.2) @ rot.T
+
+    def cover(**kw):
+        return FoundObject(index=np.zeros(0, dtype=np.int64), type="manhole_cover", height_m=0.0, highest_m=0.0,
+                           lowest_m=0.0, centre=np.r_[centre, 0.0], **kw)
+
+    square = outline_cells(grid, cover(radius_m=0.2, polygon=corners))
+    assert abs(square.sum() - 1600) <= 16  # 0.4 m x 0.4 m in 1 cm cells, to a cell along the edges
+    assert square[50, 50] and square[50, 69] and not square[50, 74]  # along y: inside at 0.19 m, out at 0.24 m
+    circle = outline_cells(grid, cover(radius_m=0.3))
+    assert abs(circle.sum() - np.pi * 30**2) <= 30

@@ -241,6 +241,25 @@ def region_cells(grid: HeightGrid, comp: np.ndarray, cfg: Config) -> np.ndarray:
     return filled
 
 
+def outline_cells(grid: HeightGrid, obj: FoundObject) -> np.ndarray:
+    """Mask of the cells whose centres lie inside a cover's outline (its circle, or its rectangle)."""
+    mask = np.zeros(grid.count.shape, dtype=bool)
+    if obj.polygon is None:
+        cells = _disk_cells(grid, obj.centre[:2], float(obj.radius_m or 0.0))
+        mask[tuple(cells.T)] = True
+        return mask
+    corners = np.asarray(obj.polygon)
+    box = _disk_cells(grid, corners.mean(axis=0), float(np.max(np.linalg.norm(corners - corners.mean(axis=0), axis=1))))
+    xy = grid.centres(box)
+    ends = np.roll(corners, -1, axis=0)
+    # the cross product of each edge with the way to the point: one sign for every edge inside a convex polygon
+    side = ((ends[:, 0] - corners[:, 0])[None, :] * (xy[:, 1:2] - corners[:, 1][None, :])
+            - (ends[:, 1] - corners[:, 1])[None, :] * (xy[:, 0:1] - corners[:, 0][None, :]))
+    inside = (side >= 0).all(axis=1) | (side <= 0).all(axis=1)
+    mask[tuple(box[inside].T)] = True
+    return mask
+
+
 def bounding_window(mask: np.ndarray, pad: int) -> tuple[slice, slice]:
     """The index window of a mask's cells, ``pad`` cells wider on every side (clipped to the map)."""
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
@@ -258,10 +277,23 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
     cost. The outline's seen and partial tests and the sub-cell rim look at the whole map.
     """
     filled = region_cells(grid, comp, cfg)
-    win = bounding_window(filled, int(np.ceil(cfg.robust_ring_outer_m / grid.cell_m)) + 2)
+    pad = int(np.ceil(cfg.robust_ring_outer_m / grid.cell_m)) + 2
+    win = bounding_window(filled, pad)
     region = _measure_window(grid.crop(win), height[win], filled[win], others[win], cfg, points, grid)
     if region is None:
         return None
+    if region.obj.type == "manhole_cover":
+        # a lid tilted through road level is only partly off the road: its region misses the rest of the
+        # lid, which then sat in the road ring and pulled the road towards the lid's tilt. Measure again
+        # with the whole outline as the region (once).
+        outline = outline_cells(grid, region.obj)
+        if (outline & ~filled).sum() > 0.05 * max(1, outline.sum()):
+            grown = filled | outline
+            win2 = bounding_window(grown, pad)
+            again = _measure_window(grid.crop(win2), height[win2], grown[win2], others[win2] & ~grown[win2], cfg,
+                                    points, grid)
+            if again is not None and again.obj.type == "manhole_cover":
+                region, win = again, win2
 
     def whole(mask: np.ndarray) -> np.ndarray:
         out = np.zeros_like(comp)
