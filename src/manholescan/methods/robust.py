@@ -25,6 +25,7 @@ from ..segment.plane import require_road
 from .result import FoundObject, MethodResult, Stopwatch
 
 EIGHT = np.ones((3, 3), dtype=bool)
+OTHER_QUANTILE = 0.02  #: an "other" object's top and floor: these quantiles of its core's cell means
 
 
 @dataclass(frozen=True)
@@ -425,7 +426,10 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     # cells wide (which a tyre bridges) has no core and no height
     core_ij = np.argwhere(ndimage.binary_erosion(filled & valid))
     core_values = local[tuple(core_ij.T)] if len(core_ij) else np.zeros(1)
-    highest, lowest = float(max(core_values.max(), 0.0)), float(min(core_values.min(), 0.0))
+    # the 2nd and 98th percentiles, not the extremes: the lowest of hundreds of cell means sits 1-2 mm
+    # below the floor by noise and roughness alone; 2 % of the core is a few cells even on a small lump
+    highest = float(max(np.quantile(core_values, 1.0 - OTHER_QUANTILE), 0.0))
+    lowest = float(min(np.quantile(core_values, OTHER_QUANTILE), 0.0))
     obj = FoundObject(
         index=np.zeros(0, dtype=np.int64), type="other", height_m=max(0.0, highest) + max(0.0, -lowest),
         highest_m=highest, lowest_m=lowest, centre=np.r_[grid.centres(region_ij).mean(axis=0), float(np.median(values))],
