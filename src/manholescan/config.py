@@ -75,6 +75,9 @@ class Config:
     robust_circle_max_rms_fraction: float = 0.04
     robust_min_rim_coverage_deg: float = 120.0
     robust_min_fill: float = 0.85
+    robust_rim_stop_share: float = 0.25
+    robust_rim_top_m: float = 0.003
+    robust_other_quantile: float = 0.02
     square_side_min_m: float = 0.45
     square_side_max_m: float = 0.85
 
@@ -129,7 +132,7 @@ def _check(cfg: Config) -> Config:
         "dbscan_min_points", "sf_gamma_m", "sf_max_iterations", "cover_radius_max_m",
         "robust_plane_sample_points", "robust_plane_threshold_m", "robust_plane_iterations", "robust_cell_m",
         "robust_max_height_m", "robust_object_threshold_m", "robust_min_object_area_m2", "robust_ring_outer_m",
-        "robust_lid_tolerance_m", "robust_circle_max_rms_fraction", "square_side_max_m",
+        "robust_lid_tolerance_m", "robust_circle_max_rms_fraction", "square_side_max_m", "robust_rim_top_m",
     ]
     for name in positive:
         if getattr(cfg, name) <= 0:
@@ -139,6 +142,10 @@ def _check(cfg: Config) -> Config:
             raise ConfigError(f"{name} must not be negative, got {getattr(cfg, name)}")
     if not 0 <= cfg.min_road_fraction <= 1:
         raise ConfigError(f"min_road_fraction must be in [0, 1], got {cfg.min_road_fraction}")
+    if not 0 < cfg.robust_rim_stop_share <= 1:
+        raise ConfigError(f"robust_rim_stop_share must be in (0, 1], got {cfg.robust_rim_stop_share}")
+    if not 0 <= cfg.robust_other_quantile < 0.5:
+        raise ConfigError(f"robust_other_quantile must be in [0, 0.5), got {cfg.robust_other_quantile}")
     if cfg.ransac_sample_size < 3:
         raise ConfigError(f"ransac_sample_size must be at least 3, got {cfg.ransac_sample_size}")
     if not 0 < cfg.ransac_confidence < 1:

@@ -25,7 +25,6 @@ from ..segment.plane import require_road
 from .result import FoundObject, MethodResult, Stopwatch
 
 EIGHT = np.ones((3, 3), dtype=bool)
-OTHER_QUANTILE = 0.02  #: an "other" object's top and floor: these quantiles of its core's cell means
 
 
 @dataclass(frozen=True)
@@ -147,13 +146,14 @@ class PointHeights:
 
 def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, circle: CircleModel, *,
                             band_m: float = 0.02, tolerance_m: float = 0.01, top_m: float = 0.003,
-                            bin_m: float = 0.002, sectors: int = 72, inner_bins: int = 5) -> CircleModel:
+                            stop_share: float = 0.25, bin_m: float = 0.002, sectors: int = 72,
+                            inner_bins: int = 5) -> CircleModel:
     """Sub-cell rim: per angular sector, how far the lid's top surface reaches; a circle through those edges.
 
     ``lid_height(xy)`` is the lid plane in the points' height frame. In each sector, of the points within
     ``band_m`` of the cell-based circle, those within ``tolerance_m`` of the lid plane are the lid's.
     Going outwards in ``bin_m`` radial bins (a depth camera samples the lid every 2-4 mm), the lid has
-    ended by the first bin where a quarter or more of the points, and at least two, are off it (the
+    ended by the first bin where ``stop_share`` (a quarter) or more of the points, and at least two, are off it (the
     gap's floor and walls, the road step: a lone flying pixel does not end it); empty bins (an unseen
     gap) are passed over. The edge is then found from how many points lie on the lid's top surface
     (within ``top_m`` of its plane, above the gap's walls) up to that bin, against their density in the
@@ -191,7 +191,7 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     np.maximum.at(far, key[lid], r[lid])
     far = far.reshape(sectors, nb)
     good = total > 0
-    bad = good & (off_lid >= 0.25 * total) & (off_lid >= 2)
+    bad = good & (off_lid >= stop_share * total) & (off_lid >= 2)
     column = np.arange(nb)
     stop = np.where(bad.any(axis=1), bad.argmax(axis=1), nb)
     usable = good & (column[None, :] < stop[:, None])
@@ -384,7 +384,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
             if points is not None:
                 circle = refine_circle_on_points(
                     points, whole, lambda xy: road.at(xy) + lid_plane.at(xy), circle,
-                    tolerance_m=max(0.01, cfg.robust_lid_tolerance_m),
+                    tolerance_m=max(0.01, cfg.robust_lid_tolerance_m), top_m=cfg.robust_rim_top_m,
+                    stop_share=cfg.robust_rim_stop_share,
                 )
                 ring_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
             shape, outline_xy = "circle", ring_xy
@@ -428,8 +429,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     core_values = local[tuple(core_ij.T)] if len(core_ij) else np.zeros(1)
     # the 2nd and 98th percentiles, not the extremes: the lowest of hundreds of cell means sits 1-2 mm
     # below the floor by noise and roughness alone; 2 % of the core is a few cells even on a small lump
-    highest = float(max(np.quantile(core_values, 1.0 - OTHER_QUANTILE), 0.0))
-    lowest = float(min(np.quantile(core_values, OTHER_QUANTILE), 0.0))
+    highest = float(max(np.quantile(core_values, 1.0 - cfg.robust_other_quantile), 0.0))
+    lowest = float(min(np.quantile(core_values, cfg.robust_other_quantile), 0.0))
     obj = FoundObject(
         index=np.zeros(0, dtype=np.int64), type="other", height_m=max(0.0, highest) + max(0.0, -lowest),
         highest_m=highest, lowest_m=lowest, centre=np.r_[grid.centres(region_ij).mean(axis=0), float(np.median(values))],
