@@ -9,215 +9,22 @@ from the two fitted planes along the outline.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
-from scipy.spatial import ConvexHull, Delaunay, QhullError
 
 from .. import labels as L
 from .._checks import check_points
 from ..config import Config
+from ..detect.rim import PointHeights, edge_midpoints, refine_circle_on_points, rim_coverage_deg
 from ..detect.shapes import CircleModel, RectangleModel
+from ..measure.planes import LocalPlane, fit_height_plane
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
+from ..segment.cells import EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, seen_near
 from ..segment.grid import HeightGrid, fill_holes, height_grid, without_points
 from ..segment.plane import require_road
 from .result import FoundObject, MethodResult, Stopwatch
-
-EIGHT = np.ones((3, 3), dtype=bool)
-
-
-@dataclass(frozen=True)
-class LocalPlane:
-    """h = a (x - x0) + b (y - y0) + c over cell centres, with the residual std and the cells it was fit on."""
-
-    coef: np.ndarray
-    sigma_m: float
-    cells: int
-    centre: np.ndarray = field(default_factory=lambda: np.zeros(2))
-
-    def at(self, xy: np.ndarray) -> np.ndarray:
-        """Plane height at positions xy (K, 2)."""
-        return (np.asarray(xy) - self.centre) @ self.coef[:2] + self.coef[2]
-
-    @property
-    def gradient(self) -> np.ndarray:
-        """Slope (dh/dx, dh/dy)."""
-        return self.coef[:2]
-
-
-def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, rounds: int = 2,
-                     centre: np.ndarray | None = None) -> LocalPlane | None:
-    """Weighted least-squares plane h(x, y), refit on the residuals within max(2.5 robust sigmas, 2 mm) of their median.
-
-    The robust sigma is 1.4826 x the median absolute deviation: a first fit through a lid and the frame
-    ring beside it (a fifth of the cells, centimetres apart) has a standard deviation that keeps both,
-    while the median and MAD follow the majority and drop the frame.
-    """
-    origin = xy.mean(axis=0) if centre is None else np.asarray(centre, dtype=np.float64)
-    design = np.c_[xy - origin, np.ones(len(xy))]
-    keep = np.ones(len(h), dtype=bool)
-    plane = None
-    for _ in range(rounds + 1):
-        if keep.sum() < 3:
-            return plane
-        a, w = design[keep], weight[keep]
-        aw = a * w[:, None]
-        try:  # the 3 x 3 normal equations: the design is centred, so they are well conditioned
-            coef = np.linalg.solve(aw.T @ a, aw.T @ h[keep])
-        except np.linalg.LinAlgError:
-            return plane
-        residual = h - design @ coef
-        sigma = float(np.sqrt(np.average(residual[keep] ** 2, weights=weight[keep])))
-        plane = LocalPlane(coef, sigma, int(keep.sum()), origin)
-        middle = float(np.median(residual[keep]))
-        spread = 1.4826 * float(np.median(np.abs(residual[keep] - middle)))
-        keep = np.abs(residual - middle) <= max(2.5 * spread, 0.002)
-    return plane
-
-
-def _disk(radius_cells: int) -> np.ndarray:
-    """A boolean disk structuring element."""
-    r = max(1, radius_cells)
-    y, x = np.ogrid[-r : r + 1, -r : r + 1]
-    return x * x + y * y <= r * r
-
-
-def edge_midpoints(grid: HeightGrid, region: np.ndarray, across: np.ndarray | None = None) -> np.ndarray:
-    """Midpoints between region cells and their 4-neighbours outside the region that hold data (and ``across``).
-
-    Edges towards cells without data (occlusion behind a step, the image border) are not the lid's edge
-    and are left out, so a partly hidden lid is fitted on what is seen of its rim. ``across`` further
-    restricts the outside cells (e.g. to those off the lid's plane: no height step, no edge).
-    """
-    valid = grid.valid if across is None else grid.valid & across
-    points = []
-    for axis, step in ((0, 1), (0, -1), (1, 1), (1, -1)):
-        neighbour_in = np.roll(region, -step, axis=axis)
-        neighbour_valid = np.roll(valid, -step, axis=axis)
-        edge = region & ~neighbour_in & neighbour_valid
-        border = [slice(None), slice(None)]
-        border[axis] = slice(-1, None) if step == 1 else slice(0, 1)
-        edge[tuple(border)] = False
-        ij = np.argwhere(edge).astype(np.float64)
-        ij[:, axis] += 0.5 * step
-        points.append(grid.centres(ij))
-    return np.vstack(points) if points else np.zeros((0, 2))
-
-
-def seen_near(valid: np.ndarray, ij: np.ndarray, radius_cells: int) -> np.ndarray:
-    """For each cell index (K, 2), inside the map or not: is a valid cell within ``radius_cells`` of it?"""
-    offsets = np.argwhere(_disk(radius_cells)) - radius_cells
-    around = ij[:, None, :] + offsets[None, :, :]
-    inside = ((around >= 0) & (around < np.array(valid.shape))).all(axis=2)
-    hit = np.zeros(inside.shape, dtype=bool)
-    hit[inside] = valid[around[inside][:, 0], around[inside][:, 1]]
-    return hit.any(axis=1)
-
-
-def rim_coverage_deg(xy: np.ndarray, centre: np.ndarray) -> float:
-    """Angle around ``centre`` covered by the points, in 10-degree sectors."""
-    if len(xy) == 0:
-        return 0.0
-    angle = np.degrees(np.arctan2(xy[:, 1] - centre[1], xy[:, 0] - centre[0])) % 360.0
-    return 10.0 * len(np.unique((angle // 10).astype(int)))
-
-
-@dataclass(frozen=True)
-class PointHeights:
-    """The points behind a height grid: plane-frame x, y and height (N,) each, and the global road refit."""
-
-    x: np.ndarray
-    y: np.ndarray
-    height: np.ndarray
-    reference: LocalPlane | None = None
-
-    def xy(self, index: np.ndarray) -> np.ndarray:
-        """Plane-frame x-y (K, 2) of the indexed points."""
-        return np.c_[self.x[index], self.y[index]]
-
-    def over_road(self, index: np.ndarray, xy: np.ndarray | None = None) -> np.ndarray:
-        """Heights of the indexed points over the global road refit (the frame of the grid's heights)."""
-        h = self.height[index]
-        if self.reference is None:
-            return h
-        return h - self.reference.at(self.xy(index) if xy is None else xy)
-
-
-def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, circle: CircleModel, *,
-                            band_m: float = 0.02, tolerance_m: float = 0.01, top_m: float = 0.003,
-                            stop_share: float = 0.25, bin_m: float = 0.002, sectors: int = 72,
-                            inner_bins: int = 5) -> CircleModel:
-    """Sub-cell rim: per angular sector, how far the lid's top surface reaches; a circle through those edges.
-
-    ``lid_height(xy)`` is the lid plane in the points' height frame. In each sector, of the points within
-    ``band_m`` of the cell-based circle, those within ``tolerance_m`` of the lid plane are the lid's.
-    Going outwards in ``bin_m`` radial bins (a depth camera samples the lid every 2-4 mm), the lid has
-    ended by the first bin where ``stop_share`` (a quarter) or more of the points, and at least two, are off it (the
-    gap's floor and walls, the road step: a lone flying pixel does not end it); empty bins (an unseen
-    gap) are passed over. The edge is then found from how many points lie on the lid's top surface
-    (within ``top_m`` of its plane, above the gap's walls) up to that bin, against their density in the
-    first ``inner_bins`` bins, which lie on the lid: E = sqrt(a^2 + (b^2 - a^2) n / n_inner) for a
-    wedge. Depth noise moves points both ways along the rim and keeps their number, so this extent
-    is not pushed outwards as the farthest lid point is (sectors without that density use it).
-    Sectors with too few points keep no edge; fewer than a third of the sectors with an edge returns
-    the input circle.
-    """
-    cells = _disk_cells(grid, circle.centre, circle.radius_m + band_m + grid.cell_m,
-                        inner=circle.radius_m - band_m - grid.cell_m)
-    if len(cells) == 0:
-        return circle
-    mask = np.zeros(grid.count.size, dtype=bool)
-    mask[cells[:, 0] * grid.count.shape[1] + cells[:, 1]] = True
-    near = np.flatnonzero(grid.per_point(mask, False))
-    near_xy = points.xy(near)
-    d = near_xy - circle.centre
-    r = np.hypot(d[:, 0], d[:, 1])
-    inside = np.abs(r - circle.radius_m) <= band_m
-    near, near_xy, d, r = near[inside], near_xy[inside], d[inside], r[inside]
-    deviation = np.abs(points.over_road(near, near_xy) - lid_height(near_xy))
-    lid = deviation <= tolerance_m
-    sector = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
-    bins = np.arange(circle.radius_m - band_m, circle.radius_m + band_m + bin_m, bin_m)
-    nb = len(bins)
-    key = sector * nb + np.clip(np.digitize(r, bins) - 1, 0, nb - 1)
-
-    def per_bin(weights=None) -> np.ndarray:
-        return np.bincount(key, weights=weights, minlength=sectors * nb).reshape(sectors, nb)
-
-    total, on_lid, on_top = per_bin(), per_bin(lid), per_bin(deviation <= top_m)
-    off_lid = total - on_lid
-    far = np.full(sectors * nb, -np.inf)
-    np.maximum.at(far, key[lid], r[lid])
-    far = far.reshape(sectors, nb)
-    good = total > 0
-    bad = good & (off_lid >= stop_share * total) & (off_lid >= 2)
-    column = np.arange(nb)
-    stop = np.where(bad.any(axis=1), bad.argmax(axis=1), nb)
-    usable = good & (column[None, :] < stop[:, None])
-    has = usable.any(axis=1)
-    first = usable.argmax(axis=1)
-    last = nb - 1 - usable[:, ::-1].argmax(axis=1)
-    counts_on = on_lid.sum(axis=1)
-    keep = has & (first <= 2) & (counts_on >= 5) & (total.sum(axis=1) - counts_on >= 5)
-    rows = np.flatnonzero(keep)
-    edge_r = far[rows, last[rows]]
-    edge_r = np.where(np.isfinite(edge_r), edge_r, bins[last[rows]])
-    # the extent of the lid's top surface from its point count (up to and with the stop bin)
-    a, b = bins[0], bins[inner_bins]
-    n_inner = on_top[:, :inner_bins].sum(axis=1)
-    n_edge = (on_top * (column[None, :] <= np.minimum(stop, nb - 1)[:, None])).sum(axis=1)
-    dense = (n_inner >= 5) & good[:, :inner_bins].all(axis=1)
-    extent = np.sqrt(a * a + (b * b - a * a) * n_edge / np.maximum(n_inner, 1))
-    edge_r = np.where(dense[rows], extent[rows], edge_r)
-    angle = -np.pi + (rows + 0.5) * 2 * np.pi / sectors
-    edges = circle.centre + edge_r[:, None] * np.c_[np.cos(angle), np.sin(angle)]
-    if len(edges) < sectors // 3:
-        return circle
-    refined = CircleModel.from_estimate(edges)
-    if refined is None or abs(refined.radius_m - circle.radius_m) > band_m:
-        return circle
-    return refined
 
 
 @dataclass
@@ -246,11 +53,11 @@ def outline_cells(grid: HeightGrid, obj: FoundObject) -> np.ndarray:
     """Mask of the cells whose centres lie inside a cover's outline (its circle, or its rectangle)."""
     mask = np.zeros(grid.count.shape, dtype=bool)
     if obj.polygon is None:
-        cells = _disk_cells(grid, obj.centre[:2], float(obj.radius_m or 0.0))
+        cells = disk_cells(grid, obj.centre[:2], float(obj.radius_m or 0.0))
         mask[tuple(cells.T)] = True
         return mask
     corners = np.asarray(obj.polygon)
-    box = _disk_cells(grid, corners.mean(axis=0), float(np.max(np.linalg.norm(corners - corners.mean(axis=0), axis=1))))
+    box = disk_cells(grid, corners.mean(axis=0), float(np.max(np.linalg.norm(corners - corners.mean(axis=0), axis=1))))
     xy = grid.centres(box)
     ends = np.roll(corners, -1, axis=0)
     # the cross product of each edge with the way to the point: one sign for every edge inside a convex polygon
@@ -259,14 +66,6 @@ def outline_cells(grid: HeightGrid, obj: FoundObject) -> np.ndarray:
     inside = (side >= 0).all(axis=1) | (side <= 0).all(axis=1)
     mask[tuple(box[inside].T)] = True
     return mask
-
-
-def bounding_window(mask: np.ndarray, pad: int) -> tuple[slice, slice]:
-    """The index window of a mask's cells, ``pad`` cells wider on every side (clipped to the map)."""
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    if len(rows) == 0:
-        return slice(0, 0), slice(0, 0)
-    return (slice(max(rows[0] - pad, 0), rows[-1] + pad + 1), slice(max(cols[0] - pad, 0), cols[-1] + pad + 1))
 
 
 def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, others: np.ndarray,
@@ -319,22 +118,20 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     outer = away <= cfg.robust_ring_outer_m
     ring = outer & ~inner & valid & ~others
     ring_ij = np.argwhere(ring)
-    ring_xy = grid.centres(ring_ij)
-    ring_h, ring_w = height[tuple(ring_ij.T)], grid.count[tuple(ring_ij.T)]
     if len(ring_ij) < 20:  # the ring is hardly seen: every seen cell of the window beyond the frame
         ring_ij = np.argwhere(valid & ~others & ~inner)
-        ring_xy, ring_h, ring_w = grid.centres(ring_ij), height[tuple(ring_ij.T)], grid.count[tuple(ring_ij.T)]
     centre = grid.centres(np.argwhere(filled)).mean(axis=0)
     # the reference is the road around the cover, beyond its frame: the plane a straightedge laid
     # across the cover on the surrounding road gives (on an undulating road, not the tangent at the centre)
-    road = fit_height_plane(ring_xy, ring_h, np.ones(len(ring_h)), centre=centre)
+    # each cell once, not weighted by its points: a count-weighted plane leans towards where the camera is
+    road = fit_height_plane(grid.centres(ring_ij), height[tuple(ring_ij.T)], np.ones(len(ring_ij)), centre=centre)
     if road is None:
         return None
     near_ij = np.argwhere(outer & valid)
     local = np.full(height.shape, np.nan)
     local[tuple(near_ij.T)] = height[tuple(near_ij.T)] - road.at(grid.centres(near_ij))
 
-    core = ndimage.binary_erosion(filled, _disk(2)) & valid
+    core = ndimage.binary_erosion(filled, disk(2)) & valid
     if core.sum() < 10:
         core = filled & valid
     core_ij = np.argwhere(core)
@@ -369,8 +166,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         # fill: the seen cells of the disk that lie on the lid's plane (where a tilted lid meets the
         # road level they are road-like too, and rightly count); spill: lid cells outside the disk
         in_disk = np.linalg.norm(lid_xy - circle.centre, axis=1) <= circle.radius_m + cell
-        disk_cells = _disk_cells(grid, circle.centre, circle.radius_m)
-        seen_disk = disk_cells[valid[tuple(disk_cells.T)]] if len(disk_cells) else disk_cells
+        in_circle = disk_cells(grid, circle.centre, circle.radius_m)
+        seen_disk = in_circle[valid[tuple(in_circle.T)]] if len(in_circle) else in_circle
         fill = (~off_lid[tuple(seen_disk.T)]).mean() if len(seen_disk) else 0.0
         spill = 1.0 - in_disk.mean()
         is_circle = (
@@ -453,41 +250,9 @@ def _disk_inside_arc(grid: HeightGrid, comp: np.ndarray, cfg: Config) -> np.ndar
     if rim_coverage_deg(xy, ring.centre) < cfg.robust_min_rim_coverage_deg:
         return None
     disk = np.zeros_like(comp)
-    cells = _disk_cells(grid, ring.centre, ring.radius_m)
+    cells = disk_cells(grid, ring.centre, ring.radius_m)
     disk[tuple(cells.T)] = True
     return disk | comp
-
-
-def hull_cell_count(mask: np.ndarray) -> int:
-    """Number of cells inside or on the convex hull of a mask's cells (Pick's theorem: A + B/2 + 1)."""
-    ij = np.argwhere(mask)
-    if len(ij) < 4:
-        return len(ij)
-    try:
-        hull = ConvexHull(ij)
-    except QhullError:  # collinear cells
-        return len(ij)
-    corners = ij[hull.vertices]
-    step = np.abs(np.diff(np.vstack([corners, corners[:1]]), axis=0))
-    boundary = int(np.gcd(step[:, 0], step[:, 1]).sum())
-    return int(round(hull.volume + boundary / 2 + 1))
-
-
-def hull_mask(mask: np.ndarray) -> np.ndarray:
-    """The cells inside the convex hull of a mask's cells."""
-    ij = np.argwhere(mask)
-    if len(ij) < 4:
-        return mask.copy()
-    try:
-        tri = Delaunay(ij[ConvexHull(ij).vertices])
-    except QhullError:
-        return mask.copy()
-    lo, hi = ij.min(axis=0), ij.max(axis=0) + 1
-    ii, jj = np.meshgrid(np.arange(lo[0], hi[0]), np.arange(lo[1], hi[1]), indexing="ij")
-    box = np.c_[ii.ravel(), jj.ravel()]
-    out = mask.copy()
-    out[tuple(box[tri.find_simplex(box) >= 0].T)] = True
-    return out
 
 
 def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region], big: np.ndarray,
@@ -518,19 +283,6 @@ def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region
                 on_ring = [r for r in pieces if (r.comp & merged.cells).any()]
                 return [r for r in regions if all(r is not p for p in on_ring)] + [merged]
     return regions
-
-
-def _disk_cells(grid: HeightGrid, centre: np.ndarray, radius: float, *, inner: float = 0.0) -> np.ndarray:
-    """Indices of the grid cells whose centres lie within ``radius`` of ``centre`` (and not within ``inner``)."""
-    lo = np.maximum(grid.cells_of((centre - radius)[None])[0], 0)
-    hi = np.minimum(grid.cells_of((centre + radius)[None])[0] + 1, np.array(grid.count.shape))
-    if (hi <= lo).any():
-        return np.zeros((0, 2), dtype=np.int64)
-    ii, jj = np.meshgrid(np.arange(lo[0], hi[0]), np.arange(lo[1], hi[1]), indexing="ij")
-    ij = np.c_[ii.ravel(), jj.ravel()]
-    d = grid.centres(ij) - centre
-    r = np.hypot(d[:, 0], d[:, 1])
-    return ij[(r <= radius) & (r >= inner)]
 
 
 def border_share(xy: np.ndarray, member: np.ndarray, *, cell_m: float = 0.02) -> float:

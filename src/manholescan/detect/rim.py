@@ -1,0 +1,139 @@
+"""A lid's rim: edges of its cells, how much of a circle they cover, and the rim refined on the points."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..measure.planes import LocalPlane
+from ..segment.cells import disk_cells
+from ..segment.grid import HeightGrid
+from .shapes import CircleModel
+
+
+def edge_midpoints(grid: HeightGrid, region: np.ndarray, across: np.ndarray | None = None) -> np.ndarray:
+    """Midpoints between region cells and their 4-neighbours outside the region that hold data (and ``across``).
+
+    Edges towards cells without data (occlusion behind a step, the image border) are not the lid's edge
+    and are left out, so a partly hidden lid is fitted on what is seen of its rim. ``across`` further
+    restricts the outside cells (e.g. to those off the lid's plane: no height step, no edge).
+    """
+    valid = grid.valid if across is None else grid.valid & across
+    points = []
+    for axis, step in ((0, 1), (0, -1), (1, 1), (1, -1)):
+        neighbour_in = np.roll(region, -step, axis=axis)
+        neighbour_valid = np.roll(valid, -step, axis=axis)
+        edge = region & ~neighbour_in & neighbour_valid
+        border = [slice(None), slice(None)]
+        border[axis] = slice(-1, None) if step == 1 else slice(0, 1)
+        edge[tuple(border)] = False
+        ij = np.argwhere(edge).astype(np.float64)
+        ij[:, axis] += 0.5 * step
+        points.append(grid.centres(ij))
+    return np.vstack(points) if points else np.zeros((0, 2))
+
+
+def rim_coverage_deg(xy: np.ndarray, centre: np.ndarray) -> float:
+    """Angle around ``centre`` covered by the points, in 10-degree sectors."""
+    if len(xy) == 0:
+        return 0.0
+    angle = np.degrees(np.arctan2(xy[:, 1] - centre[1], xy[:, 0] - centre[0])) % 360.0
+    return 10.0 * len(np.unique((angle // 10).astype(int)))
+
+
+@dataclass(frozen=True)
+class PointHeights:
+    """The points behind a height grid: plane-frame x, y and height (N,) each, and the global road refit."""
+
+    x: np.ndarray
+    y: np.ndarray
+    height: np.ndarray
+    reference: LocalPlane | None = None
+
+    def xy(self, index: np.ndarray) -> np.ndarray:
+        """Plane-frame x-y (K, 2) of the indexed points."""
+        return np.c_[self.x[index], self.y[index]]
+
+    def over_road(self, index: np.ndarray, xy: np.ndarray | None = None) -> np.ndarray:
+        """Heights of the indexed points over the global road refit (the frame of the grid's heights)."""
+        h = self.height[index]
+        if self.reference is None:
+            return h
+        return h - self.reference.at(self.xy(index) if xy is None else xy)
+
+
+def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, circle: CircleModel, *,
+                            band_m: float = 0.02, tolerance_m: float = 0.01, top_m: float = 0.003,
+                            stop_share: float = 0.25, bin_m: float = 0.002, sectors: int = 72,
+                            inner_bins: int = 5) -> CircleModel:
+    """Sub-cell rim: per angular sector, how far the lid's top surface reaches; a circle through those edges.
+
+    ``lid_height(xy)`` is the lid plane in the points' height frame. In each sector, of the points within
+    ``band_m`` of the cell-based circle, those within ``tolerance_m`` of the lid plane are the lid's.
+    Going outwards in ``bin_m`` radial bins (a depth camera samples the lid every 2-4 mm), the lid has
+    ended by the first bin where ``stop_share`` (a quarter) or more of the points, and at least two, are
+    off it (the gap's floor and walls, the road step: a lone flying pixel does not end it); empty bins
+    (an unseen gap) are passed over. The edge is then found from how many points lie on the lid's top surface
+    (within ``top_m`` of its plane, above the gap's walls) up to that bin, against their density in the
+    first ``inner_bins`` bins, which lie on the lid: E = sqrt(a^2 + (b^2 - a^2) n / n_inner) for a
+    wedge. Depth noise moves points both ways along the rim and keeps their number, so this extent
+    is not pushed outwards as the farthest lid point is (sectors without that density use it).
+    Sectors with too few points keep no edge; fewer than a third of the sectors with an edge returns
+    the input circle.
+    """
+    cells = disk_cells(grid, circle.centre, circle.radius_m + band_m + grid.cell_m,
+                        inner=circle.radius_m - band_m - grid.cell_m)
+    if len(cells) == 0:
+        return circle
+    mask = np.zeros(grid.count.size, dtype=bool)
+    mask[cells[:, 0] * grid.count.shape[1] + cells[:, 1]] = True
+    near = np.flatnonzero(grid.per_point(mask, False))
+    near_xy = points.xy(near)
+    d = near_xy - circle.centre
+    r = np.hypot(d[:, 0], d[:, 1])
+    inside = np.abs(r - circle.radius_m) <= band_m
+    near, near_xy, d, r = near[inside], near_xy[inside], d[inside], r[inside]
+    deviation = np.abs(points.over_road(near, near_xy) - lid_height(near_xy))
+    lid = deviation <= tolerance_m
+    sector = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
+    bins = np.arange(circle.radius_m - band_m, circle.radius_m + band_m + bin_m, bin_m)
+    nb = len(bins)
+    key = sector * nb + np.clip(np.digitize(r, bins) - 1, 0, nb - 1)
+
+    def per_bin(weights=None) -> np.ndarray:
+        return np.bincount(key, weights=weights, minlength=sectors * nb).reshape(sectors, nb)
+
+    total, on_lid, on_top = per_bin(), per_bin(lid), per_bin(deviation <= top_m)
+    off_lid = total - on_lid
+    far = np.full(sectors * nb, -np.inf)
+    np.maximum.at(far, key[lid], r[lid])
+    far = far.reshape(sectors, nb)
+    good = total > 0
+    bad = good & (off_lid >= stop_share * total) & (off_lid >= 2)
+    column = np.arange(nb)
+    stop = np.where(bad.any(axis=1), bad.argmax(axis=1), nb)
+    usable = good & (column[None, :] < stop[:, None])
+    has = usable.any(axis=1)
+    first = usable.argmax(axis=1)
+    last = nb - 1 - usable[:, ::-1].argmax(axis=1)
+    counts_on = on_lid.sum(axis=1)
+    keep = has & (first <= 2) & (counts_on >= 5) & (total.sum(axis=1) - counts_on >= 5)
+    rows = np.flatnonzero(keep)
+    edge_r = far[rows, last[rows]]
+    edge_r = np.where(np.isfinite(edge_r), edge_r, bins[last[rows]])
+    # the extent of the lid's top surface from its point count (up to and with the stop bin)
+    a, b = bins[0], bins[inner_bins]
+    n_inner = on_top[:, :inner_bins].sum(axis=1)
+    n_edge = (on_top * (column[None, :] <= np.minimum(stop, nb - 1)[:, None])).sum(axis=1)
+    dense = (n_inner >= 5) & good[:, :inner_bins].all(axis=1)
+    extent = np.sqrt(a * a + (b * b - a * a) * n_edge / np.maximum(n_inner, 1))
+    edge_r = np.where(dense[rows], extent[rows], edge_r)
+    angle = -np.pi + (rows + 0.5) * 2 * np.pi / sectors
+    edges = circle.centre + edge_r[:, None] * np.c_[np.cos(angle), np.sin(angle)]
+    if len(edges) < sectors // 3:
+        return circle
+    refined = CircleModel.from_estimate(edges)
+    if refined is None or abs(refined.radius_m - circle.radius_m) > band_m:
+        return circle
+    return refined

@@ -1,0 +1,56 @@
+"""Local planes of the height map (the robust method): h = a x + b y + c by trimmed weighted least squares."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class LocalPlane:
+    """h = a (x - x0) + b (y - y0) + c over cell centres, with the residual std and the cells it was fit on."""
+
+    coef: np.ndarray
+    sigma_m: float
+    cells: int
+    centre: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+    def at(self, xy: np.ndarray) -> np.ndarray:
+        """Plane height at positions xy (K, 2)."""
+        return (np.asarray(xy) - self.centre) @ self.coef[:2] + self.coef[2]
+
+    @property
+    def gradient(self) -> np.ndarray:
+        """Slope (dh/dx, dh/dy)."""
+        return self.coef[:2]
+
+
+def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, rounds: int = 2,
+                     centre: np.ndarray | None = None) -> LocalPlane | None:
+    """Weighted least-squares plane h(x, y), refit on the residuals within max(2.5 robust sigmas, 2 mm) of their median.
+
+    The robust sigma is 1.4826 x the median absolute deviation: a first fit through a lid and the frame
+    ring beside it (a fifth of the cells, centimetres apart) has a standard deviation that keeps both,
+    while the median and MAD follow the majority and drop the frame.
+    """
+    origin = xy.mean(axis=0) if centre is None else np.asarray(centre, dtype=np.float64)
+    design = np.c_[xy - origin, np.ones(len(xy))]
+    keep = np.ones(len(h), dtype=bool)
+    plane = None
+    for _ in range(rounds + 1):
+        if keep.sum() < 3:
+            return plane
+        a, w = design[keep], weight[keep]
+        aw = a * w[:, None]
+        try:  # the 3 x 3 normal equations: the design is centred, so they are well conditioned
+            coef = np.linalg.solve(aw.T @ a, aw.T @ h[keep])
+        except np.linalg.LinAlgError:
+            return plane
+        residual = h - design @ coef
+        sigma = float(np.sqrt(np.average(residual[keep] ** 2, weights=weight[keep])))
+        plane = LocalPlane(coef, sigma, int(keep.sum()), origin)
+        middle = float(np.median(residual[keep]))
+        spread = 1.4826 * float(np.median(np.abs(residual[keep] - middle)))
+        keep = np.abs(residual - middle) <= max(2.5 * spread, 0.002)
+    return plane

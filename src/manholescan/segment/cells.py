@@ -1,0 +1,80 @@
+"""Cell masks of a height map: disks, windows, convex hulls and what lies near seen cells."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import ConvexHull, Delaunay, QhullError
+
+from .grid import HeightGrid
+
+EIGHT = np.ones((3, 3), dtype=bool)
+
+
+def disk(radius_cells: int) -> np.ndarray:
+    """A boolean disk structuring element."""
+    r = max(1, radius_cells)
+    y, x = np.ogrid[-r : r + 1, -r : r + 1]
+    return x * x + y * y <= r * r
+
+
+def disk_cells(grid: HeightGrid, centre: np.ndarray, radius: float, *, inner: float = 0.0) -> np.ndarray:
+    """Indices of the grid cells whose centres lie within ``radius`` of ``centre`` (and not within ``inner``)."""
+    lo = np.maximum(grid.cells_of((centre - radius)[None])[0], 0)
+    hi = np.minimum(grid.cells_of((centre + radius)[None])[0] + 1, np.array(grid.count.shape))
+    if (hi <= lo).any():
+        return np.zeros((0, 2), dtype=np.int64)
+    ii, jj = np.meshgrid(np.arange(lo[0], hi[0]), np.arange(lo[1], hi[1]), indexing="ij")
+    ij = np.c_[ii.ravel(), jj.ravel()]
+    d = grid.centres(ij) - centre
+    r = np.hypot(d[:, 0], d[:, 1])
+    return ij[(r <= radius) & (r >= inner)]
+
+
+def bounding_window(mask: np.ndarray, pad: int) -> tuple[slice, slice]:
+    """The index window of a mask's cells, ``pad`` cells wider on every side (clipped to the map)."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
+        return slice(0, 0), slice(0, 0)
+    return (slice(max(rows[0] - pad, 0), rows[-1] + pad + 1), slice(max(cols[0] - pad, 0), cols[-1] + pad + 1))
+
+
+def seen_near(valid: np.ndarray, ij: np.ndarray, radius_cells: int) -> np.ndarray:
+    """For each cell index (K, 2), inside the map or not: is a valid cell within ``radius_cells`` of it?"""
+    offsets = np.argwhere(disk(radius_cells)) - radius_cells
+    around = ij[:, None, :] + offsets[None, :, :]
+    inside = ((around >= 0) & (around < np.array(valid.shape))).all(axis=2)
+    hit = np.zeros(inside.shape, dtype=bool)
+    hit[inside] = valid[around[inside][:, 0], around[inside][:, 1]]
+    return hit.any(axis=1)
+
+
+def hull_cell_count(mask: np.ndarray) -> int:
+    """Number of cells inside or on the convex hull of a mask's cells (Pick's theorem: A + B/2 + 1)."""
+    ij = np.argwhere(mask)
+    if len(ij) < 4:
+        return len(ij)
+    try:
+        hull = ConvexHull(ij)
+    except QhullError:  # collinear cells
+        return len(ij)
+    corners = ij[hull.vertices]
+    step = np.abs(np.diff(np.vstack([corners, corners[:1]]), axis=0))
+    boundary = int(np.gcd(step[:, 0], step[:, 1]).sum())
+    return int(round(hull.volume + boundary / 2 + 1))
+
+
+def hull_mask(mask: np.ndarray) -> np.ndarray:
+    """The cells inside the convex hull of a mask's cells."""
+    ij = np.argwhere(mask)
+    if len(ij) < 4:
+        return mask.copy()
+    try:
+        tri = Delaunay(ij[ConvexHull(ij).vertices])
+    except QhullError:
+        return mask.copy()
+    lo, hi = ij.min(axis=0), ij.max(axis=0) + 1
+    ii, jj = np.meshgrid(np.arange(lo[0], hi[0]), np.arange(lo[1], hi[1]), indexing="ij")
+    box = np.c_[ii.ravel(), jj.ravel()]
+    out = mask.copy()
+    out[tuple(box[tri.find_simplex(box) >= 0].T)] = True
+    return out
