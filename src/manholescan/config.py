@@ -78,6 +78,7 @@ class Config:
     robust_rim_stop_share: float = 0.25
     robust_rim_top_m: float = 0.003
     robust_other_quantile: float = 0.02
+    robust_far_share: float = 0.2
     square_side_min_m: float = 0.45
     square_side_max_m: float = 0.85
 
@@ -144,6 +145,8 @@ def _check(cfg: Config) -> Config:
         raise ConfigError(f"min_road_fraction must be in [0, 1], got {cfg.min_road_fraction}")
     if not 0 < cfg.robust_rim_stop_share <= 1:
         raise ConfigError(f"robust_rim_stop_share must be in (0, 1], got {cfg.robust_rim_stop_share}")
+    if not 0 < cfg.robust_far_share <= 1:
+        raise ConfigError(f"robust_far_share must be in (0, 1], got {cfg.robust_far_share}")
     if not 0 <= cfg.robust_other_quantile < 0.5:
         raise ConfigError(f"robust_other_quantile must be in [0, 0.5), got {cfg.robust_other_quantile}")
     if cfg.ransac_sample_size < 3:

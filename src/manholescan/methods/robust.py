@@ -367,8 +367,14 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
         x, y, h = q[:, 0], q[:, 1], q[:, 2]  # contiguous columns: q is column-major
         sane = np.abs(h) < cfg.robust_max_height_m
         grid = height_grid(x, y, h, cell_m=cfg.robust_cell_m, keep=None if sane.all() else sane)
-        # second pass: points far from their cell's mean (flying pixels, outliers) leave the means
+        # second pass: points far from their cell's mean (flying pixels, outliers: a few per cent of a
+        # cell) leave the means, unless they are a good share of the cell: the floor of a gap narrower than
+        # a cell is structure, and without it a near-flush lid's gap vanished from the map
         near = np.abs(h - grid.per_point(grid.mean, np.inf)) < 0.02
+        far_count = np.bincount(grid.cell_of[~near], minlength=grid.count.size + 1)[: grid.count.size]
+        structure = far_count > cfg.robust_far_share * grid.count.ravel()
+        if structure.any():
+            near |= grid.per_point(structure, False)
         grid = without_points(grid, h, np.flatnonzero(~near))
     counts["cells"] = int(grid.valid.sum())
     with watch.stage("regions"):
