@@ -263,10 +263,15 @@ def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region
     band at road height between them; the convex hull of the pair is the whole lid.
     """
     reach = 2.0 * cfg.cover_radius_max_m
+    # a pair whose hull is under a quarter of the smallest lid cannot hold one (the halves of a tilted
+    # lid span all of it); pieces of a gap ring are joined below
+    min_cells = 0.25 * np.pi * cfg.cover_radius_min_m**2 / grid.cell_m**2
     others = [r for r in regions if r.obj.type != "manhole_cover"]
     for a_index, a in enumerate(others):
         for b in others[a_index + 1 :]:
             if np.linalg.norm(a.obj.centre[:2] - b.obj.centre[:2]) > reach:
+                continue
+            if hull_cell_count(a.cells | b.cells) < min_cells:
                 continue
             pair = hull_mask(a.cells | b.cells)
             merged = _measure_region(grid, height, pair, big & ~pair, cfg, points)
