@@ -12,13 +12,15 @@ import pytest
 
 from manholescan import Config
 from manholescan.batch import (
-    PARTIAL_NAME,
+    JOURNAL_NAME,
     RESULT_COLUMNS,
+    BatchInterrupted,
     BatchSummary,
-    _Progress,
+    Progress,
     add_arguments,
     expand_inputs,
     is_list_file,
+    journal_rows,
     read_results,
     run_batch,
     unique_stems,
@@ -169,7 +171,7 @@ def test_results_csv_has_a_row_per_file_in_input_order(serial, order):
     rows = read_results(out / "results.csv")
     assert [r["file"] for r in rows] == [str(p) for p in order]
     assert rows == summary.rows
-    assert not (out / PARTIAL_NAME).exists()
+    assert sorted(r["file"] for r in journal_rows(out / JOURNAL_NAME)) == sorted(str(p) for p in order)
 
 
 def test_decisions_and_times_are_filled_for_good_scans(serial):
@@ -232,14 +234,14 @@ def test_a_terminal_gets_a_tqdm_bar_with_rate_and_eta():
             return True
 
     stream = Terminal()
-    bar = _Progress(2, True, stream)
+    bar = Progress(2, True, stream)
     bar.update({"status": "abnormal", "error": ""})
     bar.update({"status": "", "error": "InputError: x"})
     bar.close()
     text = stream.getvalue()
     assert "2/2" in text and "scan/s" in text and "errors=1" in text and "abnormal=1" in text
     quiet = Terminal()
-    _Progress(1, False, quiet).update({"status": "normal", "error": ""})
+    Progress(1, False, quiet).update({"status": "normal", "error": ""})
     assert quiet.getvalue() == ""
 
 
@@ -262,20 +264,22 @@ def test_no_scans_or_bad_workers_are_input_errors(data, tmp_path):
         read_results(tmp_path / "absent.csv")
 
 
-def test_an_interrupted_run_keeps_the_finished_rows_in_the_partial_file(data, tmp_path, monkeypatch):
-    import manholescan.batch as batch
+def test_an_interrupted_run_keeps_the_finished_rows_in_the_journal(data, tmp_path, monkeypatch):
+    import manholescan.batch.runners as runners
 
-    real = batch._inspect_task
+    real = runners.run_scan
 
     def stop_at_second(task):
-        if task.index == 1:
+        if task.index == 2:
             raise KeyboardInterrupt
         return real(task)
 
-    monkeypatch.setattr(batch, "_inspect_task", stop_at_second)
+    monkeypatch.setattr(runners, "run_scan", stop_at_second)
     out = tmp_path / "out"
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(BatchInterrupted) as info:
         run_batch([data["empty"], data["truncated"]], out, progress=False)
-    rows = read_results(out / PARTIAL_NAME)
+    assert (info.value.finished, info.value.total) == (1, 2)
+    assert str(info.value) == "interrupted: 1 of 2 done, rerun with --resume"
+    rows = journal_rows(out / JOURNAL_NAME)
     assert [r["file"] for r in rows] == [str(data["empty"])] and rows[0]["error"].startswith("InputError")
     assert not (out / "results.csv").exists()

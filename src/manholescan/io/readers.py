@@ -71,7 +71,7 @@ def _checked_file(path: Path) -> str:
     if suffix not in SUPPORTED_SUFFIXES:
         raise InputError(f"unsupported file type {path.suffix or '(no suffix)'!r}; supported: "
                          f"{', '.join(SUPPORTED_SUFFIXES)}", path=path)
-    if path.stat().st_size == 0:
+    if path.is_file() and path.stat().st_size == 0:  # a named pipe (FIFO) is read as data comes
         raise InputError("empty file", path=path)
     return suffix
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -16,17 +18,29 @@ from .model import Inspection
 CLOUD_FORMATS = ("ply", "las", "laz")
 
 
-def write_atomic_text(path: Path, text: str) -> Path:
-    """Write text to ``path`` through a temporary file and a rename, so no half-written file is ever seen."""
+@contextmanager
+def atomic_text_file(path: Path, *, newline: str | None = None) -> Iterator[TextIO]:
+    """A text file to write that appears at ``path`` only when complete (temporary file, fsync, rename).
+
+    If the block raises, the temporary file is removed and ``path`` is left as it was.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
+        with os.fdopen(fd, "w", encoding="utf-8", newline=newline) as handle:
+            yield handle
+            handle.flush()
+            os.fsync(handle.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_atomic_text(path: Path, text: str) -> Path:
+    """Write text to ``path`` through a temporary file and a rename, so no half-written file is ever seen."""
+    with atomic_text_file(path) as handle:
+        handle.write(text)
     return path
 
 
