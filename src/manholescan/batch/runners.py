@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import InputError
-from .tasks import Outcome, Task, blank_row, error_text, init_worker, run_scan, warm_up
+from .tasks import Outcome, Task, blank_row, error_text, init_worker, prime, run_scan, warm_up
 
 STOP_GRACE_S = 2.0  #: seconds a worker gets to exit before it is killed
 CONNECT_TIMEOUT_S = 10.0  #: seconds to reach a Dask scheduler
@@ -43,13 +43,11 @@ def _worker_main(conn: Any, max_memory_mb: int | None) -> None:
     """A worker process: set up, say ready, then inspect each task received until told to stop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the client's: it stops the workers
     init_worker()
-    if max_memory_mb:
-        import resource
-
-        limit = int(max_memory_mb) * 1024 * 1024
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     try:
         warm_up()
+        if max_memory_mb:
+            prime()
+            _limit_memory(int(max_memory_mb))
     except Exception as exc:  # noqa: BLE001 - reported, then the run fails
         conn.send(("failed", error_text(exc)))
         return
@@ -64,7 +62,34 @@ def _worker_main(conn: Any, max_memory_mb: int | None) -> None:
         conn.send(("done", run_scan(task)))
 
 
-@dataclass
+MIN_HEADROOM_MB = 64  #: --max-memory-mb must leave a worker at least this much above its size before any scan
+
+
+def address_space_mb() -> int | None:
+    """This process's current address-space size in MB (Linux /proc; None elsewhere)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("VmSize:"):
+                    return int(line.split()[1]) // 1024
+    except OSError:
+        pass
+    return None
+
+
+def _limit_memory(max_memory_mb: int) -> None:
+    """Cap the address space (RLIMIT_AS); ValueError if the cap leaves the worker no room to work."""
+    import resource
+
+    size = address_space_mb()
+    if size is not None and max_memory_mb < size + MIN_HEADROOM_MB:
+        raise ValueError(f"--max-memory-mb {max_memory_mb} is too small: a worker takes {size} MB before any scan "
+                         f"(give at least {size + MIN_HEADROOM_MB})")
+    limit = max_memory_mb * 1024 * 1024
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+
+@dataclass(eq=False)  # compared and hashed by identity
 class _Worker:
     """A worker process seen from the client: its pipe, and the task it runs since when."""
 
@@ -188,6 +213,8 @@ class ProcessRunner:
             if kind == "ready":
                 worker.ready = True
             elif kind == "failed":
+                if self.max_memory_mb and "max-memory-mb" in payload:
+                    raise InputError(payload.split(": ", 1)[-1])
                 raise RuntimeError(f"a worker process cannot start: {payload}")
             else:
                 task, worker.task = worker.task, None

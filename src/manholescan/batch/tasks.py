@@ -65,6 +65,29 @@ def warm_up() -> None:
     from ..report import write  # noqa: F401
 
 
+def prime() -> None:
+    """Inspect a tiny synthetic frame with each method: every module a scan imports lazily is loaded and
+    the BLAS buffers are allocated before a worker's memory limit is set or its first scan is timed.
+
+    (OpenBLAS retries a buffer it cannot allocate forever rather than failing, so it must have its
+    buffers before an address-space limit.) Failures here are ignored: the scans report their own.
+    """
+    import numpy as np
+
+    from ..config import Config
+    from ..frame import inspect_frame
+
+    rng = np.random.default_rng(0)
+    u, v = np.meshgrid(np.linspace(-0.3, 0.3, 100), np.linspace(-0.3, 0.3, 100))  # a 6 mm grid, 1 m away
+    xy = np.column_stack([u.ravel(), v.ravel()])
+    z = 1.0 + rng.normal(0.0, 0.0005, len(xy)) + np.where(np.hypot(xy[:, 0], xy[:, 1]) < 0.12, 0.03, 0.0)
+    for method in ("robust", "paper"):
+        try:
+            inspect_frame(np.column_stack([xy, z]), config=Config(method=method))
+        except Exception:  # noqa: BLE001 - warming only
+            pass
+
+
 def error_text(exc: BaseException, limit: int = 500) -> str:
     """``ExceptionClass: first line of the message``."""
     lines = str(exc).strip().splitlines()
