@@ -272,7 +272,8 @@ def camera_info_intrinsics(message: Any) -> Any:
     """Intrinsics from a CameraInfo message's K matrix (row-major fx 0 cx / 0 fy cy / 0 0 1)."""
     from manholescan.io.depth import intrinsics_from_dict
 
-    k = [float(v) for v in message.k]
+    matrix = message.k if hasattr(message, "k") else message.K  # ROS 2 names it k, ROS 1 K
+    k = [float(v) for v in matrix]
     if len(k) != 9:
         raise InputError(f"CameraInfo K has {len(k)} values, expected 9")
     return intrinsics_from_dict({"width": int(message.width), "height": int(message.height), "fx": k[0],
