@@ -309,7 +309,9 @@ class DaskRunner:
                 if not flying:
                     return
                 try:
-                    done = distributed.wait(list(flying), timeout=self._wait_s(flying), return_when="FIRST_COMPLETED").done
+                    with self.client.as_current():  # wait() asks for the current client; ours is not the default
+                        done = distributed.wait(list(flying), timeout=self._wait_s(flying),
+                                                return_when="FIRST_COMPLETED").done
                 except TimeoutError:
                     done = set()
                 for future in done:
