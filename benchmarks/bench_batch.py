@@ -70,7 +70,8 @@ def throughput(truth: Path, n: int) -> list[dict[str, object]]:
     from distributed import LocalCluster
 
     results = []
-    runs = [("local, 1 worker", ["--workers", "1"]), ("local, 2 worker processes", ["--workers", "2"])]
+    runs = [("local, 1 worker (the client process)", ["--workers", "1"]),
+            ("local, 2 worker processes", ["--workers", "2"])]
     for name, options in runs:
         out = WORK / f"out_{len(results)}"
         _log(f"{name} on {n} scans")
