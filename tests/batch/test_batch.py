@@ -7,7 +7,6 @@ import io
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from manholescan import Config
@@ -26,37 +25,17 @@ from manholescan.batch import (
     unique_stems,
 )
 from manholescan.errors import InputError
-from manholescan.io.ply import write_ply
-from manholescan.simulate import make_scene, simulate_points
 
-SCENES = {  # name: (kind, overrides); input order is deliberately not alphabetical
-    "sunk": ("cover", {"offset_m": -0.04, "radius_m": 0.30}),
-    "road": ("road", {}),
-    "box": ("box", {"box_height_m": 0.06}),
-}
+@pytest.fixture(scope="module")
+def data(small) -> dict[str, Path]:
+    """Three small simulated frames (sunk cover, road, box), a truncated binary PLY and an empty PLY."""
+    return small
 
 
 def touch(path: Path, text: str = "x") -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text, encoding="utf-8")
     return path
-
-
-@pytest.fixture(scope="module")
-def data(tmp_path_factory) -> dict[str, Path]:
-    """Three simulated frames, a truncated binary PLY and an empty PLY."""
-    root = tmp_path_factory.mktemp("batch_data")
-    files = {}
-    for i, (name, (kind, overrides)) in enumerate(SCENES.items()):
-        rng = np.random.default_rng([23, i])
-        points, _ = simulate_points(make_scene(kind, rng, **overrides), rng=rng)
-        files[name] = write_ply(root / f"{name}.ply", points)
-    whole = files["road"].read_bytes()
-    files["truncated"] = root / "truncated.ply"
-    files["truncated"].write_bytes(whole[: len(whole) // 2])
-    files["empty"] = root / "empty.ply"
-    files["empty"].write_bytes(b"")
-    return files
 
 
 @pytest.fixture(scope="module")

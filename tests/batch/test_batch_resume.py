@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import sqlite3
 import subprocess
 import sys
 import time
@@ -15,6 +14,7 @@ import pytest
 
 from manholescan import Config
 from manholescan.batch import JOURNAL_NAME, journal_rows, read_results, run_batch
+from manholescan.batch.journal import row_count
 from manholescan.errors import InputError
 
 N_SCANS = 24
@@ -44,26 +44,12 @@ def _batch_command(inputs: list[str], out: Path, *extra: str) -> list[str]:
     return [sys.executable, "-m", "manholescan", "batch", *inputs, "--out", str(out), "--no-progress", *extra]
 
 
-def _rows_now(journal: Path) -> int:
-    """Rows in a journal that another process is writing (0 if it is not there yet)."""
-    if not journal.exists():
-        return 0
-    try:
-        db = sqlite3.connect(f"file:{journal}?mode=ro", uri=True, timeout=1.0)
-        try:
-            return db.execute("SELECT count(*) FROM rows").fetchone()[0]
-        finally:
-            db.close()
-    except sqlite3.Error:
-        return 0
-
-
 def _start_and_wait(command: list[str], journal: Path, rows: int, limit_s: float = 60.0) -> subprocess.Popen:
     """Start a batch in its own process group and wait until its journal has ``rows`` rows."""
     process = subprocess.Popen(command, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True)
     deadline = time.monotonic() + limit_s
-    while _rows_now(journal) < rows:
+    while row_count(journal) < rows:
         if process.poll() is not None:
             pytest.fail(f"the batch ended before {rows} rows: {process.communicate()}")
         if time.monotonic() > deadline:

@@ -74,7 +74,7 @@ class Journal:
         self.path = path
         self.replaced_rows = 0
         if not resume:
-            self.replaced_rows = _row_count(path)
+            self.replaced_rows = row_count(path)
             for suffix in ("", "-wal", "-shm"):
                 Path(f"{path}{suffix}").unlink(missing_ok=True)
         try:
@@ -188,12 +188,12 @@ class Journal:
         return Counts(total, finished, abnormal, errors)
 
 
-def _row_count(path: Path) -> int:
-    """Rows in an existing journal (0 if there is none or it cannot be read)."""
-    if not path.exists():
+def row_count(path: str | Path) -> int:
+    """Rows in a journal, which another process may be writing (0 if there is none or it cannot be read)."""
+    if not Path(path).exists():
         return 0
     try:
-        db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+        db = sqlite3.connect(f"file:{os.fspath(path)}?mode=ro", uri=True, timeout=1.0)
         try:
             return db.execute("SELECT count(*) FROM rows").fetchone()[0]
         finally:
