@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import InputError
-from .tasks import Outcome, Task, blank_row, error_text, init_worker, prime, run_scan, warm_up
+from .tasks import Outcome, Task, blank_row, error_text, init_worker, one_thread, prime, run_scan, warm_up
 
 STOP_GRACE_S = 2.0  #: seconds a worker gets to exit before it is killed
 CONNECT_TIMEOUT_S = 10.0  #: seconds to reach a Dask scheduler
@@ -29,11 +29,18 @@ def timeout_text(timeout_s: float) -> str:
 
 
 class SerialRunner:
-    """In the calling process, one scan at a time (no timeout or memory limit possible)."""
+    """In the calling process, one scan at a time (no timeout or memory limit possible).
+
+    Like a worker process, each scan runs with one BLAS/OpenMP thread: a batch's parallelism is its
+    workers, and threads that spin on a busy machine made one worker four times slower here. (The
+    limit is applied around each scan, so libraries a scan loads lazily are limited from the next on.)
+    """
 
     def results(self, tasks: Iterator[Task]) -> Iterator[tuple[Task, Outcome]]:
         for task in tasks:
-            yield task, run_scan(task)
+            with one_thread():
+                outcome = run_scan(task)
+            yield task, outcome
 
 
 # --------------------------------------------------------------------------------------- local processes

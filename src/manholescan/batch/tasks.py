@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import time
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,12 +52,17 @@ def init_worker() -> None:
     """Worker set-up: one BLAS/OpenMP thread each (the workers are the parallelism)."""
     for name in THREAD_VARIABLES:
         os.environ[name] = "1"
-    try:  # in case the numeric libraries are already loaded
+    one_thread()  # in case the numeric libraries are already loaded
+
+
+def one_thread() -> AbstractContextManager[object]:
+    """Limit the loaded BLAS/OpenMP libraries to one thread (until the returned context exits, if used as one)."""
+    try:
         from threadpoolctl import threadpool_limits
 
-        threadpool_limits(1)
-    except Exception:  # noqa: BLE001 - a nicety only
-        pass
+        return threadpool_limits(1)
+    except Exception:  # noqa: BLE001 - a nicety only (threadpoolctl comes with scikit-learn)
+        return nullcontext()
 
 
 def warm_up() -> None:
