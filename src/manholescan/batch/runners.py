@@ -205,18 +205,21 @@ class ProcessRunner:
 
     def _collect(self, ready: list[Any], waiting: dict[Any, _Worker], sentinels: dict[Any, _Worker]
                  ) -> Iterator[tuple[Task, Outcome]]:
-        """Results and deaths among the ready handles."""
-        dead: list[_Worker] = []
-        for handle in ready:
-            worker = waiting.get(handle)
-            if worker is None:
-                dead.append(sentinels[handle])
-                continue
+        """Results and deaths of the workers whose pipe or process sentinel is ready."""
+        for worker in dict.fromkeys(waiting.get(h) or sentinels[h] for h in ready):  # each worker once
+            closed = yield from self._drain(worker)
+            if closed or not worker.process.is_alive():
+                yield from self._bury(worker)
+
+    def _drain(self, worker: _Worker) -> Iterator[tuple[Task, Outcome]]:
+        """Every complete message a worker has sent; returns True once its pipe is closed (it died)."""
+        while True:
             try:
+                if not worker.conn.poll():
+                    return False
                 kind, payload = worker.conn.recv()
             except (EOFError, OSError):
-                dead.append(worker)
-                continue
+                return True
             if kind == "ready":
                 worker.ready = True
             elif kind == "failed":
@@ -226,19 +229,16 @@ class ProcessRunner:
             else:
                 task, worker.task = worker.task, None
                 yield task, payload
-        for worker in dict.fromkeys(dead):  # each once, even if both its pipe and its sentinel are ready
-            if worker not in self.pool:
-                continue
-            if worker.conn.poll():  # it sent its result before it died
-                continue
-            worker.process.join()
-            if not worker.ready and worker.task is None:
-                raise RuntimeError(f"a worker process cannot start ({_death_text(worker.process.exitcode)})")
-            task = worker.task
-            exitcode = worker.process.exitcode
-            self._replace(worker, kill=True)
-            if task is not None:
-                yield task, Outcome(blank_row(task, _death_text(exitcode)))
+
+    def _bury(self, worker: _Worker) -> Iterator[tuple[Task, Outcome]]:
+        """Replace a dead worker; an error row for the scan it was running, if any."""
+        worker.process.join(STOP_GRACE_S)
+        if not worker.ready:
+            raise RuntimeError(f"a worker process cannot start ({_death_text(worker.process.exitcode)})")
+        task, exitcode = worker.task, worker.process.exitcode
+        self._replace(worker, kill=True)
+        if task is not None:
+            yield task, Outcome(blank_row(task, _death_text(exitcode)))
 
     def _expire(self) -> Iterator[tuple[Task, Outcome]]:
         """Kill and replace the workers whose scan ran past the timeout; an error row for each."""
