@@ -13,6 +13,9 @@
   of its own, which then reports its peak RSS (``VmHWM`` of /proc/self/status: the client only, not
   its worker processes) and the journal's size.
 
+* Where the client's memory goes: a process that only plans and records ``--journal-rows`` rows in a
+  journal (no scans), its RSS at each tenth (Linux).
+
 Writes ``--output`` and prints it. Needs manholescan[dask].
 """
 
@@ -156,6 +159,43 @@ def client_main(listing: str, out: str) -> int:
     return 0
 
 
+def journal_main(n: int, path: str) -> int:
+    """(In a process of its own) plan and record n rows in a journal without scanning anything;
+    prints the RSS in kB before and after, and after each tenth of the rows."""
+    from manholescan.batch.inputs import Scan
+    from manholescan.batch.journal import Journal
+
+    def rss_kb() -> int:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+        return 0
+
+    marks = [rss_kb()]
+    with Journal(Path(path), resume=False, settings={}) as journal:
+        journal.plan(Scan(f"/survey/route_{i // 1000:03d}/scan_{i:06d}.ply", f"/survey/route_{i // 1000:03d}/"
+                          f"scan_{i:06d}.ply") for i in range(n))
+        for count, planned in enumerate(journal.pending(), start=1):
+            journal.record(planned.scan, {"file": planned.scan.file, "status": "normal", "anomaly_type": "none",
+                                          "height_cm": "0.0000", "method": "robust", "seconds": "0.100",
+                                          "report": f"reports/{planned.stem}.json"})
+            if count % (n // 10) == 0:
+                marks.append(rss_kb())
+        sum(1 for _ in journal.ordered_rows())
+        marks.append(rss_kb())
+    print(" ".join(map(str, marks)))
+    return 0
+
+
+def journal_growth(n: int) -> list[int]:
+    """RSS (kB) of a process writing an n-row journal: before, at each tenth, after reading it in order."""
+    path = WORK / "journal_only.sqlite"
+    _log(f"journal only: {n} rows")
+    done = subprocess.run([sys.executable, __file__, "--_journal", str(n), str(path)], capture_output=True,
+                          text=True, check=True)
+    return [int(v) for v in done.stdout.split()]
+
+
 def memory(counts: list[int]) -> list[dict[str, object]]:
     """Client peak RSS for each number of scans."""
     sources = small_scans(WORK / "small")
@@ -174,7 +214,7 @@ def memory(counts: list[int]) -> list[dict[str, object]]:
 
 
 def report(args: argparse.Namespace, speed: list[dict[str, object]], mem: list[dict[str, object]],
-           wall: float) -> str:
+           journal: list[int], wall: float) -> str:
     import distributed
 
     import manholescan
@@ -208,10 +248,13 @@ def report(args: argparse.Namespace, speed: list[dict[str, object]], mem: list[d
     if len(mem) > 1:
         growth = mem[-1]["rss_mb"] - mem[0]["rss_mb"]
         lines += ["", f"From {mem[0]['scans']} to {mem[-1]['scans']} scans the client's peak grows by {growth:+.1f} MB "
-                      f"({growth * 1024 * 1024 / (mem[-1]['scans'] - mem[0]['scans']):+.0f} bytes per extra scan). That "
-                      "is SQLite's page cache filling as the journal grows; it is capped (2 MB by default), so the "
-                      "growth stops: a journal of 40,000 rows written without scans kept the process within 4 MB of "
-                      "its size before."]
+                      f"({growth * 1024 * 1024 / (mem[-1]['scans'] - mem[0]['scans']):+.0f} bytes per extra scan)."]
+    if journal:
+        steps = " · ".join(f"{(v - journal[0]) / 1024:+.1f}" for v in journal[1:-1])
+        lines += ["", f"Where that comes from: a process that only plans and records {args.journal_rows:,} rows in a "
+                      "journal (no scans) grows by, in MB over its RSS before planning them, at each tenth of the rows recorded: "
+                      f"{steps}; after reading them back in order: {(journal[-1] - journal[0]) / 1024:+.1f}. "
+                      "SQLite's page cache (2 MB by default) fills as the journal grows and then stays at its cap."]
     return "\n".join(lines) + "\n"
 
 
@@ -220,15 +263,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scans", type=int, default=200, help="scans for the throughput runs (default 200)")
     parser.add_argument("--memory", type=int, nargs="+", default=[500, 2000], help="scan counts for client memory")
     parser.add_argument("--output", type=Path, default=HERE / "BATCH.md")
+    parser.add_argument("--journal-rows", type=int, default=40_000, help="rows of the journal-only measure")
     parser.add_argument("--_client", nargs=2, help=argparse.SUPPRESS)
+    parser.add_argument("--_journal", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args._client:
         return client_main(*args._client)
+    if args._journal:
+        return journal_main(int(args._journal[0]), args._journal[1])
     start = time.perf_counter()
     WORK.mkdir(parents=True, exist_ok=True)
     speed = throughput(scenes(args.scans), args.scans)
     mem = memory(args.memory)
-    text = report(args, speed, mem, time.perf_counter() - start)
+    journal = journal_growth(args.journal_rows) if sys.platform.startswith("linux") else []
+    text = report(args, speed, mem, journal, time.perf_counter() - start)
     args.output.write_text(text, encoding="utf-8")
     print(text)
     return 0
