@@ -7,54 +7,35 @@ import io
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from manholescan import Config
 from manholescan.batch import (
-    PARTIAL_NAME,
+    JOURNAL_NAME,
     RESULT_COLUMNS,
+    BatchInterrupted,
     BatchSummary,
-    _Progress,
+    Progress,
     add_arguments,
     expand_inputs,
     is_list_file,
+    journal_rows,
     read_results,
     run_batch,
     unique_stems,
 )
 from manholescan.errors import InputError
-from manholescan.io.ply import write_ply
-from manholescan.simulate import make_scene, simulate_points
 
-SCENES = {  # name: (kind, overrides); input order is deliberately not alphabetical
-    "sunk": ("cover", {"offset_m": -0.04, "radius_m": 0.30}),
-    "road": ("road", {}),
-    "box": ("box", {"box_height_m": 0.06}),
-}
+@pytest.fixture(scope="module")
+def data(small) -> dict[str, Path]:
+    """Three small simulated frames (sunk cover, road, box), a truncated binary PLY and an empty PLY."""
+    return small
 
 
 def touch(path: Path, text: str = "x") -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text, encoding="utf-8")
     return path
-
-
-@pytest.fixture(scope="module")
-def data(tmp_path_factory) -> dict[str, Path]:
-    """Three simulated frames, a truncated binary PLY and an empty PLY."""
-    root = tmp_path_factory.mktemp("batch_data")
-    files = {}
-    for i, (name, (kind, overrides)) in enumerate(SCENES.items()):
-        rng = np.random.default_rng([23, i])
-        points, _ = simulate_points(make_scene(kind, rng, **overrides), rng=rng)
-        files[name] = write_ply(root / f"{name}.ply", points)
-    whole = files["road"].read_bytes()
-    files["truncated"] = root / "truncated.ply"
-    files["truncated"].write_bytes(whole[: len(whole) // 2])
-    files["empty"] = root / "empty.ply"
-    files["empty"].write_bytes(b"")
-    return files
 
 
 @pytest.fixture(scope="module")
@@ -169,7 +150,7 @@ def test_results_csv_has_a_row_per_file_in_input_order(serial, order):
     rows = read_results(out / "results.csv")
     assert [r["file"] for r in rows] == [str(p) for p in order]
     assert rows == summary.rows
-    assert not (out / PARTIAL_NAME).exists()
+    assert sorted(r["file"] for r in journal_rows(out / JOURNAL_NAME)) == sorted(str(p) for p in order)
 
 
 def test_decisions_and_times_are_filled_for_good_scans(serial):
@@ -232,14 +213,14 @@ def test_a_terminal_gets_a_tqdm_bar_with_rate_and_eta():
             return True
 
     stream = Terminal()
-    bar = _Progress(2, True, stream)
+    bar = Progress(2, True, stream)
     bar.update({"status": "abnormal", "error": ""})
     bar.update({"status": "", "error": "InputError: x"})
     bar.close()
     text = stream.getvalue()
     assert "2/2" in text and "scan/s" in text and "errors=1" in text and "abnormal=1" in text
     quiet = Terminal()
-    _Progress(1, False, quiet).update({"status": "normal", "error": ""})
+    Progress(1, False, quiet).update({"status": "normal", "error": ""})
     assert quiet.getvalue() == ""
 
 
@@ -262,20 +243,22 @@ def test_no_scans_or_bad_workers_are_input_errors(data, tmp_path):
         read_results(tmp_path / "absent.csv")
 
 
-def test_an_interrupted_run_keeps_the_finished_rows_in_the_partial_file(data, tmp_path, monkeypatch):
-    import manholescan.batch as batch
+def test_an_interrupted_run_keeps_the_finished_rows_in_the_journal(data, tmp_path, monkeypatch):
+    import manholescan.batch.runners as runners
 
-    real = batch._inspect_task
+    real = runners.run_scan
 
     def stop_at_second(task):
-        if task.index == 1:
+        if task.index == 2:
             raise KeyboardInterrupt
         return real(task)
 
-    monkeypatch.setattr(batch, "_inspect_task", stop_at_second)
+    monkeypatch.setattr(runners, "run_scan", stop_at_second)
     out = tmp_path / "out"
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(BatchInterrupted) as info:
         run_batch([data["empty"], data["truncated"]], out, progress=False)
-    rows = read_results(out / PARTIAL_NAME)
+    assert (info.value.finished, info.value.total) == (1, 2)
+    assert str(info.value) == "interrupted: 1 of 2 done, rerun with --resume"
+    rows = journal_rows(out / JOURNAL_NAME)
     assert [r["file"] for r in rows] == [str(data["empty"])] and rows[0]["error"].startswith("InputError")
     assert not (out / "results.csv").exists()
