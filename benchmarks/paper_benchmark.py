@@ -86,10 +86,12 @@ def main(argv: list[str] | None = None) -> int:
 
     truth = ensure_dataset(args.work / "scenes", n=args.n, seed=BENCHMARK_SEED)
     runs = {}
+    ran = set(args.methods)
     for method in args.methods:
         start = time.perf_counter()
         existing = args.work / method / "results.csv"
         if args.reuse and existing.exists():
+            ran.discard(method)
             evaluation = evaluate(load_csv(truth), load_csv(existing))
             files = write_report(evaluation, args.work / method, title=f"--method {method}")
             runs[method] = BenchmarkRun(method, existing, evaluation, files)
@@ -97,16 +99,21 @@ def main(argv: list[str] | None = None) -> int:
             runs[method] = run_on_dataset(truth, args.work / method, Config(method=method), workers=args.workers)
         print(f"{method}: {time.perf_counter() - start:.0f} s", file=sys.stderr)
 
+    reused = [m for m in args.methods if args.reuse and m not in ran]
+    reuse_note = " --reuse" if args.reuse else ""
     out = [
         "# Benchmark results",
         "",
-        f"Written by `python benchmarks/paper_benchmark.py --workers {args.workers}` (manholescan {__version__}, "
+        f"Written by `python benchmarks/paper_benchmark.py --workers {args.workers}{reuse_note}` (manholescan {__version__}, "
         f"Python {platform.python_version()}, {platform.machine()}, {args.workers} worker processes on this "
         "2-core machine). The set: "
         f"{args.n} simulated scenes, seed {BENCHMARK_SEED}, the simulator's catalogue mix (docs/simulator.md): "
         "circular covers sunk, raised, tilted, near-flush and partly out of view, square covers, potholes, "
         "boxes, debris, speed bumps and bare road, each cover with a frame ring, a gap ring and lid relief, "
-        "seen by a jittered structured-light camera (0.8-1.3 m high, pitched 55-90 deg).",
+        "seen by a jittered structured-light camera (0.8-1.3 m high, pitched 55-90 deg)."
+        + (f" The results of {', '.join(reused)} are an earlier run's (`results.csv` in the work folder), "
+           "scored again; their seconds per scan are that run's, which shared the machine with other "
+           "benchmarks." if reused else ""),
         "",
         "Scoring (docs/method.md, \"Scoring\"): a scene's type is right when it matches the truth, square covers "
         "counting as covers; \"normal may be None\" also accepts `none` for a scene that is not abnormal, as the "
