@@ -101,26 +101,38 @@ def test_sigkill_half_way_then_resume_equals_an_uninterrupted_run(many, referenc
             assert report["file"] == row["file"]
 
 
+@pytest.fixture
+def unfinished(many, tmp_path) -> Path:
+    """``many`` and then a FIFO nobody writes to: the batch cannot end before the test signals it."""
+    fifo = tmp_path / "never.ply"
+    os.mkfifo(fifo)
+    listing = tmp_path / "unfinished.lst"
+    listing.write_text(many.read_text(encoding="utf-8") + f"{fifo}\n", encoding="utf-8")
+    return listing
+
+
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX process groups and signals")
-def test_ctrl_c_stops_cleanly_with_one_line_and_exit_130(many, tmp_path):
+def test_ctrl_c_stops_cleanly_with_one_line_and_exit_130(unfinished, tmp_path):
     out = tmp_path / "out"
-    process = _start_and_wait(_batch_command([str(many)], out, "--workers", "2"), out / JOURNAL_NAME, rows=2)
+    process = _start_and_wait(_batch_command([str(unfinished)], out, "--workers", "2"), out / JOURNAL_NAME, rows=2)
     os.killpg(process.pid, signal.SIGINT)  # what a terminal sends to the whole foreground group
     stdout, stderr = process.communicate(timeout=60)
     finished = len(journal_rows(out / JOURNAL_NAME))
-    assert process.returncode == 130
-    assert stderr.strip().splitlines()[-1] == f"manholescan batch: interrupted: {finished} of {N_SCANS} done, rerun with --resume"
+    assert process.returncode == 130, stderr
+    assert stderr.strip().splitlines()[-1] == (f"manholescan batch: interrupted: {finished} of {N_SCANS + 1} done, "
+                                               "rerun with --resume")
     assert "Traceback" not in stderr and stdout == ""
     assert _group_gone(process.pid)
-    assert 2 <= finished < N_SCANS and not (out / "results.csv").exists()
+    assert 2 <= finished <= N_SCANS and not (out / "results.csv").exists()
 
 
-def test_sigterm_is_taken_as_ctrl_c(many, tmp_path):
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals and FIFOs")
+def test_sigterm_is_taken_as_ctrl_c(unfinished, tmp_path):
     out = tmp_path / "out"
-    process = _start_and_wait(_batch_command([str(many)], out), out / JOURNAL_NAME, rows=1)
+    process = _start_and_wait(_batch_command([str(unfinished)], out), out / JOURNAL_NAME, rows=1)
     process.send_signal(signal.SIGTERM)
     _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130 and "rerun with --resume" in stderr and "Traceback" not in stderr
+    assert process.returncode == 130 and "rerun with --resume" in stderr and "Traceback" not in stderr, stderr
 
 
 def test_resume_skips_what_is_done_and_redoes_nothing(small, tmp_path):
