@@ -46,8 +46,10 @@ def _batch_command(inputs: list[str], out: Path, *extra: str) -> list[str]:
 
 def _start_and_wait(command: list[str], journal: Path, rows: int, limit_s: float = 60.0) -> subprocess.Popen:
     """Start a batch in its own process group and wait until its journal has ``rows`` rows."""
+    # as a terminal's foreground job: Ctrl-C at its default even if this test runs where SIGINT is ignored
+    # (a job started in the background by a non-interactive shell, as CI may be, inherits SIG_IGN)
     process = subprocess.Popen(command, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True)
+                               text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + limit_s
     while row_count(journal) < rows:
         if process.poll() is not None:
