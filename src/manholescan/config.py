@@ -66,6 +66,7 @@ class Config:
     robust_plane_threshold_m: float = 0.01
     robust_plane_iterations: int = 2_000
     robust_cell_m: float = 0.01
+    robust_min_points_per_cell: float = 4.0
     robust_max_height_m: float = 0.5
     robust_object_threshold_m: float = 0.008
     robust_min_object_area_m2: float = 0.001
@@ -132,6 +133,7 @@ def _check(cfg: Config) -> Config:
         "ransac_max_iterations", "cluster_tolerance_m", "cover_diameter_m", "dbscan_eps_fraction",
         "dbscan_min_points", "sf_gamma_m", "sf_max_iterations", "cover_radius_max_m",
         "robust_plane_sample_points", "robust_plane_threshold_m", "robust_plane_iterations", "robust_cell_m",
+        "robust_min_points_per_cell",
         "robust_max_height_m", "robust_object_threshold_m", "robust_min_object_area_m2", "robust_ring_outer_m",
         "robust_lid_tolerance_m", "robust_circle_max_rms_fraction", "square_side_max_m", "robust_rim_top_m",
     ]

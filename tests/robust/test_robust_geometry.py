@@ -161,3 +161,18 @@ def test_outline_cells_of_a_rotated_square_and_a_circle():
     assert square[50, 50] and square[50, 69] and not square[50, 74]  # along y: inside at 0.19 m, out at 0.24 m
     circle = outline_cells(grid, cover(radius_m=0.3))
     assert abs(circle.sum() - np.pi * 30**2) <= 30
+
+
+def test_a_low_resolution_frame_gets_larger_cells_and_still_finds_the_cover():
+    """160 x 120 pixels put ~2 points in a 1 cm cell: the cells grow until a mean has a few points."""
+    from manholescan.simulate import Camera, simulate_points
+    from manholescan.simulate.catalogue import make_scene
+
+    camera = Camera(width=160, height=120, fx=142.5, fy=142.5, cx=79.5, cy=59.5)
+    scene = make_scene("cover_sunk", np.random.default_rng(3), camera=camera)
+    points, _ = simulate_points(scene, camera, np.random.default_rng(1))
+    result = run_robust(points, CFG)
+    truth = scene.truth(camera)
+    assert result.anomaly_type == "manhole_cover"
+    assert abs(result.height_m - truth["true_height_cm"] / 100) < 0.002
+    assert len(points) / result.counts["cells"] >= 0.75 * CFG.robust_min_points_per_cell  # ~2 in 1 cm cells

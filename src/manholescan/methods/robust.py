@@ -371,7 +371,14 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
         q = to_plane_frame(pts, rotation, translation)
         x, y, h = q[:, 0], q[:, 1], q[:, 2]  # contiguous columns: q is column-major
         sane = np.abs(h) < cfg.robust_max_height_m
-        grid = height_grid(x, y, h, cell_m=cfg.robust_cell_m, keep=None if sane.all() else sane)
+        keep = None if sane.all() else sane
+        grid = height_grid(x, y, h, cell_m=cfg.robust_cell_m, keep=keep)
+        # a cell mean needs a few points to average the depth noise: a sparser cloud (a low-resolution
+        # camera, a far road) gets cells as much larger as it needs, never smaller than robust_cell_m
+        per_cell = grid.count.sum() / max(1, int(grid.valid.sum()))
+        if per_cell < cfg.robust_min_points_per_cell:
+            cell_m = cfg.robust_cell_m * float(np.sqrt(cfg.robust_min_points_per_cell / max(per_cell, 1e-9)))
+            grid = height_grid(x, y, h, cell_m=cell_m, keep=keep)
         # second pass: points far from their cell's mean (flying pixels, outliers: a few per cent of a
         # cell) leave the means, unless they are a good share of the cell: the floor of a gap narrower than
         # a cell is structure, and without it a near-flush lid's gap vanished from the map
@@ -392,7 +399,7 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
         neighbours = ndimage.convolve(off_road.astype(np.uint8), EIGHT.astype(np.uint8), mode="constant") - 1
         candidates = off_road & (neighbours >= 1)
         labels, n = ndimage.label(ndimage.binary_closing(candidates, EIGHT), EIGHT)
-        min_cells = cfg.robust_min_object_area_m2 / cfg.robust_cell_m**2
+        min_cells = cfg.robust_min_object_area_m2 / grid.cell_m**2
         sizes = ndimage.sum_labels(np.ones_like(labels), labels, index=np.arange(1, n + 1)) if n else np.zeros(0)
         order = [i + 1 for i in np.argsort(-sizes) if sizes[i] >= min_cells][:6]
         big = np.isin(labels, order)
