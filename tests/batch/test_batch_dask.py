@@ -11,7 +11,7 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
-from manholescan.batch import read_results, run_batch  # noqa: E402
+from manholescan.batch import run_batch  # noqa: E402
 from manholescan.cli import main  # noqa: E402
 from manholescan.errors import InputError  # noqa: E402
 
