@@ -106,9 +106,6 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
 
     total, on_lid, on_top = per_bin(), per_bin(lid), per_bin(deviation <= top_m)
     off_lid = total - on_lid
-    far = np.full(sectors * nb, -np.inf)
-    np.maximum.at(far, key[lid], r[lid])
-    far = far.reshape(sectors, nb)
     good = total > 0
     bad = good & (off_lid >= stop_share * total) & (off_lid >= 2)
     column = np.arange(nb)
@@ -120,15 +117,18 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     counts_on = on_lid.sum(axis=1)
     keep = has & (first <= 2) & (counts_on >= 5) & (total.sum(axis=1) - counts_on >= 5)
     rows = np.flatnonzero(keep)
-    edge_r = far[rows, last[rows]]
-    edge_r = np.where(np.isfinite(edge_r), edge_r, bins[last[rows]])
     # the extent of the lid's top surface from its point count (up to and with the stop bin)
     a, b = bins[0], bins[inner_bins]
     n_inner = on_top[:, :inner_bins].sum(axis=1)
     n_edge = (on_top * (column[None, :] <= np.minimum(stop, nb - 1)[:, None])).sum(axis=1)
     dense = (n_inner >= 5) & good[:, :inner_bins].all(axis=1)
-    extent = np.sqrt(a * a + (b * b - a * a) * n_edge / np.maximum(n_inner, 1))
-    edge_r = np.where(dense[rows], extent[rows], edge_r)
+    edge_r = np.sqrt(a * a + (b * b - a * a) * n_edge[rows] / np.maximum(n_inner[rows], 1))
+    sparse = ~dense[rows]
+    if sparse.any():  # those sectors: the farthest lid point of the last usable bin
+        far = np.full(sectors * nb, -np.inf)
+        np.maximum.at(far, key[lid], r[lid])
+        last_far = far.reshape(sectors, nb)[rows[sparse], last[rows[sparse]]]
+        edge_r[sparse] = np.where(np.isfinite(last_far), last_far, bins[last[rows[sparse]]])
     angle = -np.pi + (rows + 0.5) * 2 * np.pi / sectors
     edges = circle.centre + edge_r[:, None] * np.c_[np.cos(angle), np.sin(angle)]
     if len(edges) < sectors // 3:
