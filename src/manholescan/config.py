@@ -80,6 +80,7 @@ class Config:
     robust_rim_top_m: float = 0.003
     robust_other_quantile: float = 0.02
     robust_far_share: float = 0.2
+    robust_gap_sigmas: float = 4.0
     square_side_min_m: float = 0.45
     square_side_max_m: float = 0.85
 
@@ -136,6 +137,7 @@ def _check(cfg: Config) -> Config:
         "robust_min_points_per_cell",
         "robust_max_height_m", "robust_object_threshold_m", "robust_min_object_area_m2", "robust_ring_outer_m",
         "robust_lid_tolerance_m", "robust_circle_max_rms_fraction", "square_side_max_m", "robust_rim_top_m",
+        "robust_gap_sigmas",
     ]
     for name in positive:
         if getattr(cfg, name) <= 0:

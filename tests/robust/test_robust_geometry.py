@@ -176,3 +176,42 @@ def test_a_low_resolution_frame_gets_larger_cells_and_still_finds_the_cover():
     assert result.anomaly_type == "manhole_cover"
     assert abs(result.height_m - truth["true_height_cm"] / 100) < 0.002
     assert len(points) / result.counts["cells"] >= 0.75 * CFG.robust_min_points_per_cell  # ~2 in 1 cm cells
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_near_flush_lid_seen_from_above_is_found_by_its_gap_walls(seed):
+    """Straight down, the camera looks outwards across the gap: only its walls show, within cells."""
+    from dataclasses import replace
+
+    from manholescan.simulate import Camera, simulate_points
+    from manholescan.simulate.catalogue import make_scene
+
+    camera = Camera(height_m=0.85, pitch_deg=90.0, roll_deg=0.5)
+    scene = make_scene("cover_flush", np.random.default_rng(seed), camera=camera, offset_m=-0.004,
+                       gap_width_m=0.007, radius_m=0.33)
+    points, _ = simulate_points(scene, camera, np.random.default_rng(seed))
+    truth = scene.truth(camera)
+    result = run_robust(points, CFG)
+    assert result.anomaly_type == "manhole_cover", [o.type for o in result.objects]
+    assert abs(result.height_m - truth["true_height_cm"] / 100) < 0.0015
+    cover = next(o for o in result.objects if o.type == "manhole_cover")
+    assert abs(cover.radius_m - truth["radius_m"]) / truth["radius_m"] < 0.02
+    # the map of cell means alone does not show this lid
+    assert run_robust(points, replace(CFG, robust_gap_sigmas=1e6)).anomaly_type != "manhole_cover"
+
+
+def test_deep_point_cells_marks_a_wall_inside_cells_not_the_noise():
+    from manholescan.segment.grid import deep_point_cells, height_grid, local_noise
+
+    rng = np.random.default_rng(4)
+    x, y = rng.uniform(0, 0.4, 40_000), rng.uniform(0, 0.4, 40_000)
+    h = rng.normal(0.0, 0.002, len(x))
+    wall = (x > 0.2) & (x < 0.204)  # a 4 mm wide strip whose points run 3 cm down
+    h[wall] = -rng.uniform(0.0, 0.03, wall.sum())
+    grid = height_grid(x, y, h, cell_m=0.01)
+    member = np.ones(len(x), dtype=bool)
+    noise = local_noise(grid, h, member)
+    assert 0.0015 < np.median(noise) < 0.0025
+    deep = deep_point_cells(grid, h, member, np.maximum(0.008, 4.0 * noise))
+    assert deep[20].all()  # the column of cells holding the wall
+    assert deep.sum() - deep[20].sum() <= 2  # noise at 4 sigma: (almost) nothing else

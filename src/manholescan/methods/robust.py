@@ -22,7 +22,7 @@ from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.planes import LocalPlane, fit_height_plane
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
 from ..segment.cells import EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, seen_near
-from ..segment.grid import HeightGrid, fill_holes, height_grid, without_points
+from ..segment.grid import HeightGrid, deep_point_cells, fill_holes, height_grid, local_noise, without_points
 from ..segment.plane import require_road
 from .result import FoundObject, MethodResult, Stopwatch
 
@@ -69,8 +69,10 @@ def outline_cells(grid: HeightGrid, obj: FoundObject) -> np.ndarray:
 
 
 def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, others: np.ndarray,
-                    cfg: Config, points: PointHeights | None = None) -> Region | None:
+                    cfg: Config, points: PointHeights | None = None, walls: np.ndarray | None = None) -> Region | None:
     """Local road, lid plane, outline, type and heights of one off-road region (``others``: other regions' cells).
+
+    ``walls``: cells known not to be lid whatever their mean (a gap's walls, see ``_cover_from_gap_walls``).
 
     Everything after the region's cells runs on the window of the map that the road ring can reach
     (the region plus ``robust_ring_outer_m``): the same result as on the whole map, at a fraction of the
@@ -79,7 +81,8 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
     filled = region_cells(grid, comp, cfg)
     pad = int(np.ceil(cfg.robust_ring_outer_m / grid.cell_m)) + 2
     win = bounding_window(filled, pad)
-    region = _measure_window(grid.crop(win), height[win], filled[win], others[win], cfg, points, grid)
+    region = _measure_window(grid.crop(win), height[win], filled[win], others[win], cfg, points, grid,
+                             None if walls is None else walls[win])
     if region is None:
         return None
     if region.obj.type == "manhole_cover":
@@ -91,7 +94,7 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
             grown = filled | outline
             win2 = bounding_window(grown, pad)
             again = _measure_window(grid.crop(win2), height[win2], grown[win2], others[win2] & ~grown[win2], cfg,
-                                    points, grid)
+                                    points, grid, None if walls is None else walls[win2])
             if again is not None and again.obj.type == "manhole_cover":
                 region, win = again, win2
 
@@ -104,7 +107,7 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
 
 
 def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, others: np.ndarray, cfg: Config,
-                    points: PointHeights | None, whole: HeightGrid) -> Region | None:
+                    points: PointHeights | None, whole: HeightGrid, walls: np.ndarray | None = None) -> Region | None:
     """_measure_region on a window ``grid`` of the ``whole`` map.
 
     The road ring takes every seen cell around the region but those of other regions, whatever its
@@ -142,6 +145,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     deviation = np.abs(local[tuple(filled_ij.T)] - lid_plane.at(grid.centres(filled_ij)))
     lid = np.zeros_like(filled)
     lid[tuple(filled_ij[deviation <= cfg.robust_lid_tolerance_m + 2 * lid_plane.sigma_m].T)] = True
+    if walls is not None:
+        lid &= ~walls
     labels, n = ndimage.label(lid, EIGHT)
     if n == 0:
         return None
@@ -154,6 +159,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     near_xy = grid.centres(near_ij)
     off_lid = np.ones_like(lid)
     off_lid[tuple(near_ij.T)] = np.abs(local[tuple(near_ij.T)] - lid_plane.at(near_xy)) > cfg.robust_lid_tolerance_m
+    if walls is not None:
+        off_lid |= walls
     edges = edge_midpoints(grid, lid, off_lid)
     area = len(lid_ij) * cell * cell
     circle = CircleModel.from_estimate(edges) if len(edges) >= 10 else None
@@ -253,6 +260,32 @@ def _disk_inside_arc(grid: HeightGrid, comp: np.ndarray, cfg: Config) -> np.ndar
     cells = disk_cells(grid, ring.centre, ring.radius_m)
     disk[tuple(cells.T)] = True
     return disk | comp
+
+
+def _cover_from_gap_walls(grid: HeightGrid, height: np.ndarray, h: np.ndarray, near: np.ndarray, big: np.ndarray,
+                          cfg: Config, points: PointHeights | None) -> Region | None:
+    """A near-flush lid found by its gap: cells whose points drop well below their cell's mean, around a lid-sized circle.
+
+    Seen along its width (the camera looks outwards across the gap), a 5-10 mm gap is a wall whose points
+    run centimetres down inside one cell, while the cell's mean, shared with the lid and the frame, moves
+    by a few millimetres: the map of means does not show it. "Well below" is ``robust_gap_sigmas`` times
+    the local depth noise (and at least the object threshold).
+    """
+    limit = np.maximum(cfg.robust_object_threshold_m, cfg.robust_gap_sigmas * local_noise(grid, h, near))
+    walls = deep_point_cells(grid, h, near, limit) & grid.valid
+    if not walls.any():
+        return None
+    labels, n = ndimage.label(ndimage.binary_closing(walls | big, EIGHT), EIGHT)
+    sizes = ndimage.sum_labels(np.ones_like(labels), labels, index=np.arange(1, n + 1))
+    min_cells = cfg.robust_min_object_area_m2 / grid.cell_m**2
+    for lab in [i + 1 for i in np.argsort(-sizes) if sizes[i] >= min_cells][:3]:
+        comp = labels == lab
+        if _disk_inside_arc(grid, comp, cfg) is None:
+            continue
+        region = _measure_region(grid, height, comp, big & ~comp, cfg, points, walls)
+        if region is not None and region.obj.type == "manhole_cover":
+            return region
+    return None
 
 
 def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region], big: np.ndarray,
@@ -413,6 +446,10 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             if region is not None:
                 regions.append(region)
         regions = _merge_split_lids(grid, height, regions, big, cfg, points)
+        if not any(r.obj.type == "manhole_cover" for r in regions):
+            flush = _cover_from_gap_walls(grid, height, h, near, big, cfg, points)
+            if flush is not None:
+                regions = [r for r in regions if not (r.cells & flush.cells).any()] + [flush]
     label_cells = np.full(grid.count.shape, L.ROAD_SURFACE, dtype=np.uint8)
     label_cells[off_road & ~candidates] = L.LOW_NOISE
     label_cells[candidates] = L.UNCLASSIFIED

@@ -108,3 +108,39 @@ def without_points(grid: HeightGrid, height: np.ndarray, index: np.ndarray) -> H
     mean = np.divide(total, count, out=np.zeros(size), where=count > 0)
     return HeightGrid(grid.origin, grid.cell_m, mean.reshape(grid.count.shape), count.reshape(grid.count.shape),
                       grid.cell_of)
+
+
+def local_noise(grid: HeightGrid, height: np.ndarray, member: np.ndarray, *, block: int = 4) -> np.ndarray:
+    """Per cell, the depth noise around it: the median of the per-cell height std over its block of cells.
+
+    ``member`` marks the points in the grid's means (``without_points`` took the others out). The median
+    over a ``block`` x ``block`` square ignores the few cells a thin structure (a gap's wall) crosses;
+    a cell of a block without any cell of three points gets the frame's median.
+    """
+    size = grid.count.size
+    flat = np.where(member, grid.cell_of, size)
+    square = np.bincount(flat, weights=height * height, minlength=size + 1)[:size].reshape(grid.count.shape)
+    count = grid.count
+    var = np.divide(square, count, out=np.zeros_like(square), where=count > 0) - grid.mean**2
+    std = np.where(count >= 3, np.sqrt(np.clip(var, 0.0, None)), np.inf)
+    nx, ny = count.shape
+    padded = np.pad(std, ((0, -nx % block), (0, -ny % block)), constant_values=np.inf)
+    bx, by = padded.shape[0] // block, padded.shape[1] // block
+    blocks = np.sort(padded.reshape(bx, block, by, block).transpose(0, 2, 1, 3).reshape(bx, by, -1), axis=2)
+    finite = np.isfinite(blocks).sum(axis=2)
+    median = np.take_along_axis(blocks, (finite // 2)[..., None], axis=2)[..., 0]
+    fallback = float(np.median(median[finite > 0])) if (finite > 0).any() else 0.0
+    median = np.where(finite > 0, median, fallback)
+    return np.repeat(np.repeat(median, block, axis=0), block, axis=1)[:nx, :ny]
+
+
+def deep_point_cells(grid: HeightGrid, height: np.ndarray, member: np.ndarray, limit: np.ndarray,
+                     *, min_points: int = 2) -> np.ndarray:
+    """Cells holding at least ``min_points`` member points more than ``limit`` (per cell, metres) below their cell's mean.
+
+    A gap seen along its width is a wall: its points run centimetres down at one place, while the cell
+    mean, shared with the lid and the frame, moves by millimetres.
+    """
+    size = grid.count.size
+    below = member & (height - grid.per_point(grid.mean, 0.0) < -grid.per_point(limit, np.inf))
+    return (np.bincount(grid.cell_of[below], minlength=size + 1)[:size] >= min_points).reshape(grid.count.shape)
