@@ -215,3 +215,23 @@ def test_deep_point_cells_marks_a_wall_inside_cells_not_the_noise():
     deep = deep_point_cells(grid, h, member, np.maximum(0.008, 4.0 * noise))
     assert deep[20].all()  # the column of cells holding the wall
     assert deep.sum() - deep[20].sum() <= 2  # noise at 4 sigma: (almost) nothing else
+
+
+@pytest.mark.parametrize("seed", [1, 3])
+def test_cover_centre_is_on_the_lid_when_the_lid_fills_a_low_view(seed):
+    """The centre's height is the lid's over the global road refit, not its offset over the local ring."""
+    from manholescan.io import Cloud
+    from manholescan.pipeline import inspect_cloud
+    from manholescan.simulate import Camera, simulate_points
+    from manholescan.simulate.catalogue import make_scene
+
+    camera = Camera(width=320, height=240, fx=285.0, fy=285.0, cx=159.5, cy=119.5, height_m=0.63, pitch_deg=59.0)
+    scene = make_scene("cover_sunk", np.random.default_rng(seed), camera=camera, offset_m=-0.021, radius_m=0.32,
+                       gap_width_m=0.0, frame_width_m=0.03)
+    # (the seed: a road whose border refit and ring plane differ by ~1 cm under the lid)
+    points, _ = simulate_points(scene, camera, np.random.default_rng(3))
+    report = inspect_cloud(Cloud(points), CFG).report
+    cover = next(o for o in report.objects if o.type == "manhole_cover")
+    truth = scene.truth(camera)
+    centre = np.array([truth["cover_cx_m"], truth["cover_cy_m"], truth["cover_cz_m"]])
+    assert np.linalg.norm(np.array(cover.centre_m) - centre) < 0.005  # was 9-13 mm off along the normal

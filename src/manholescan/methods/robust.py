@@ -209,6 +209,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         centre_xy = circle.centre if shape == "circle" else rect.centre
         offsets = lid_plane.at(outline_xy)
         mean_offset = float(lid_plane.at(centre_xy[None])[0])
+        # the centre in the plane frame: the lid's height over the local road, over the global road refit
+        centre_z = mean_offset + float(road.at(centre_xy[None])[0]) + _reference_at(points, centre_xy)
         gradient = lid_plane.gradient
         tilt = float(np.degrees(np.arctan(np.hypot(*gradient))))
         highest, lowest = float(offsets.max()), float(offsets.min())
@@ -217,7 +219,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         uncertainty = float(2.0 * se + 0.5 * road.sigma_m)
         obj = FoundObject(
             index=np.zeros(0, dtype=np.int64), type=kind, height_m=max(0.0, highest) + max(0.0, -lowest),
-            highest_m=highest, lowest_m=lowest, centre=np.r_[centre_xy, mean_offset],
+            highest_m=highest, lowest_m=lowest, centre=np.r_[centre_xy, centre_z],
             radius_m=float(circle.radius_m) if shape == "circle" else float(rect.sides_m[0]) / 2,
             shape=shape, side_m=float(np.mean(rect.sides_m)) if shape == "square" else None,
             mean_offset_m=mean_offset, tilt_deg=tilt, tilt_azimuth_deg=azimuth, uncertainty_m=uncertainty,
@@ -225,7 +227,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         )
         return Region(filled, obj, lid)
     region_ij = np.argwhere(filled & valid)
-    values = local[tuple(region_ij.T)]
+    values = height[tuple(region_ij.T)]  # over the global road: an object's own level, not the ring's
+    centre_xy = grid.centres(region_ij).mean(axis=0)
     # extremes of 1 cm cell means (~1 mm noise each) over the region less its one-cell rim: a lump or a
     # pit's floor is a few cells across and keeps its top, while a crack or a gap ring piece one or two
     # cells wide (which a tyre bridges) has no core and no height
@@ -237,10 +240,17 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     lowest = float(min(np.quantile(core_values, cfg.robust_other_quantile), 0.0))
     obj = FoundObject(
         index=np.zeros(0, dtype=np.int64), type="other", height_m=max(0.0, highest) + max(0.0, -lowest),
-        highest_m=highest, lowest_m=lowest, centre=np.r_[grid.centres(region_ij).mean(axis=0), float(np.median(values))],
+        highest_m=highest, lowest_m=lowest, centre=np.r_[centre_xy, float(np.median(values)) + _reference_at(points, centre_xy)],
         shape="irregular",
     )
     return Region(filled, obj, lid)
+
+
+def _reference_at(points: PointHeights | None, xy: np.ndarray) -> float:
+    """The global road refit's height at xy in the plane frame (0 without one): the grid's heights are over it."""
+    if points is None or points.reference is None:
+        return 0.0
+    return float(points.reference.at(np.asarray(xy)[None])[0])
 
 
 def _disk_inside_arc(grid: HeightGrid, comp: np.ndarray, cfg: Config) -> np.ndarray | None:
