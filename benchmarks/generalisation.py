@@ -483,6 +483,25 @@ def geometry_table(run, truth_csv: Path) -> list[str]:
     ]
 
 
+def standard_figures(results: Path = HERE / "RESULTS.md") -> str:
+    """Robust's figures on the standard benchmark, read from benchmarks/RESULTS.md's side-by-side table."""
+    wanted = {"anomaly-type accuracy": "type accuracy {} strict",
+              "abnormality-type accuracy (normal may be None)": "{} normal-may-be-None",
+              "abnormal-status accuracy": "status {}",
+              "cover height error, mean / median / max (%)": "height error mean / median / max {} %",
+              "cover heights within 8 %": "{} of heights within 8 %"}
+    found = {}
+    if results.exists():
+        for line in results.read_text(encoding="utf-8").splitlines():
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if len(cells) >= 2 and cells[0] in wanted and cells[0] not in found:
+                found[cells[0]] = wanted[cells[0]].format(cells[1])
+    if len(found) < len(wanted):
+        return "(Run benchmarks/paper_benchmark.py for robust's figures on the standard benchmark.)"
+    return ("Robust on the standard benchmark (benchmarks/RESULTS.md, 300 scenes of our own simulator): "
+            + ", ".join(found[k] for k in wanted) + ".")
+
+
 def run_method(truth: Path, out_dir: Path, method: str, reuse: bool):
     from manholescan import Config
     from manholescan.benchmark import BenchmarkRun, run_on_dataset
@@ -591,7 +610,8 @@ def describe(n: int, seed: int, extras: dict, truth: Path) -> list[str]:
         "",
         "**Scenes**: kinds " + ", ".join(f"{k} {v}" for k, v in sorted(kinds.items(), key=lambda kv: -kv[1])) + ". "
         "Covers: lid radius drawn 0.22-0.45 m (ours 0.29-0.36; shrunk by 7 % steps if a non-partial lid does not "
-        f"fit the view; {small} circular lids under the method's `cover_radius_min_m` 0.25 m), square side 0.45-0.80 m, "
+        f"fit the view; {small} circular lids under 0.25 m, `--method paper`'s `cover_radius_min_m`; robust's "
+        "`robust_cover_radius_min_m` is 0.20 m), square side 0.45-0.80 m, "
         f"gap 3-20 mm or none ({no_gap}/{len(covers)} covers without a gap), gap depth 1-6 cm, frame ring 2-12 cm "
         "wide at ±6 mm, relief 0-4 mm. The truth is the simulator's (`Scene.truth`), written with "
         "`simulate.dataset`'s columns.",
@@ -656,9 +676,7 @@ def main(argv: list[str] | None = None) -> int:
         "## Side by side",
         "",
         (f"paper runs on every {_nth(args.paper_every)} scene only; the middle column is robust on the same scenes. "
-        "Robust on the standard benchmark (benchmarks/RESULTS.md, 300 scenes of our own simulator): type accuracy "
-        "94.7 % strict / 99.7 % normal-may-be-None, status 98.7 %, height error median 0.6 % max 9.3 %, "
-        "98 % of heights within 8 %."),
+         + standard_figures()),
         "",
         compare_markdown(side, paper=False),
         "",
