@@ -81,6 +81,9 @@ class Config:
     robust_other_quantile: float = 0.02
     robust_far_share: float = 0.2
     robust_gap_sigmas: float = 4.0
+    robust_noise_sigmas: float = 3.0
+    robust_cover_radius_min_m: float = 0.20
+    robust_other_sigmas: float = 5.0
     square_side_min_m: float = 0.45
     square_side_max_m: float = 0.85
 
@@ -137,7 +140,7 @@ def _check(cfg: Config) -> Config:
         "robust_min_points_per_cell",
         "robust_max_height_m", "robust_object_threshold_m", "robust_min_object_area_m2", "robust_ring_outer_m",
         "robust_lid_tolerance_m", "robust_circle_max_rms_fraction", "square_side_max_m", "robust_rim_top_m",
-        "robust_gap_sigmas",
+        "robust_gap_sigmas", "robust_noise_sigmas", "robust_other_sigmas",
     ]
     for name in positive:
         if getattr(cfg, name) <= 0:
@@ -157,6 +160,9 @@ def _check(cfg: Config) -> Config:
         raise ConfigError(f"ransac_sample_size must be at least 3, got {cfg.ransac_sample_size}")
     if not 0 < cfg.ransac_confidence < 1:
         raise ConfigError(f"ransac_confidence must be in (0, 1), got {cfg.ransac_confidence}")
+    if not 0 <= cfg.robust_cover_radius_min_m < cfg.cover_radius_max_m:
+        raise ConfigError("robust_cover_radius_min_m must be at least 0 and below cover_radius_max_m, got "
+                          f"{cfg.robust_cover_radius_min_m} and {cfg.cover_radius_max_m}")
     if not 0 <= cfg.cover_radius_min_m < cfg.cover_radius_max_m:
         raise ConfigError("cover_radius_min_m must be at least 0 and below cover_radius_max_m, got "
                           f"{cfg.cover_radius_min_m} and {cfg.cover_radius_max_m}")

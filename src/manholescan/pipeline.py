@@ -67,6 +67,8 @@ def _detected(o: FoundObject, result: MethodResult, origin: np.ndarray) -> Detec
         max_sink_cm=_cm(max(0.0, -o.lowest_m)) if fitted else None,
         tilt_deg=_round(o.tilt_deg, 3), tilt_azimuth_deg=_round(o.tilt_azimuth_deg, 2),
         height_uncertainty_cm=None if o.uncertainty_m is None else _cm(o.uncertainty_m), partial=o.partial,
+        road_noise_cm=None if o.noise_m is None else _cm(o.noise_m),
+        within_noise=None if o.noise_m is None else o.within_noise,
     )
 
 

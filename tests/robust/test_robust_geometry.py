@@ -235,3 +235,61 @@ def test_cover_centre_is_on_the_lid_when_the_lid_fills_a_low_view(seed):
     truth = scene.truth(camera)
     centre = np.array([truth["cover_cx_m"], truth["cover_cy_m"], truth["cover_cz_m"]])
     assert np.linalg.norm(np.array(cover.centre_m) - centre) < 0.005  # was 9-13 mm off along the normal
+
+
+def correlated_road(sigma_m, corr_m, seed, spacing=0.004, half=0.7):
+    """A z-up road patch whose depth noise is correlated over corr_m (a far, noisier sensor's cell means)."""
+    from scipy import ndimage
+
+    x, y, _ = road(spacing=spacing, half=half, noise=0.0, seed=seed)
+    n = int(round(2 * half / spacing))
+    field = ndimage.gaussian_filter(np.random.default_rng(seed).normal(size=(n, n)), corr_m / spacing)
+    field *= sigma_m / field.std()
+    return x, y, field.ravel()
+
+
+def test_noise_that_does_not_average_out_raises_the_thresholds():
+    """Correlated noise (6 mm, over 2 cm) on a bare road is not an object; a 5 cm sunk lid on it is still a cover."""
+    from dataclasses import replace
+
+    x, y, z = correlated_road(0.006, 0.02, seed=1)
+    fixed = replace(CFG, robust_noise_sigmas=1e-6)  # the fixed 8 mm / 6 mm thresholds alone
+    assert run_robust(cloud(x, y, z), fixed, z_up=True).status == "abnormal"  # noise blobs read over 3 cm
+    bare = run_robust(cloud(x, y, z), CFG, z_up=True)
+    assert bare.status == "normal" and bare.anomaly_type == "none", [(o.type, o.height_m) for o in bare.objects]
+    lid = np.hypot(x - 0.03, y + 0.02) <= 0.3
+    z = z.copy()
+    z[lid] -= 0.05
+    sunk = run_robust(cloud(x, y, z), CFG, z_up=True)
+    assert sunk.anomaly_type == "manhole_cover", [(o.type, o.height_m) for o in sunk.objects]
+    assert abs(sunk.height_m - 0.05) < 0.003
+    assert run_robust(cloud(x, y, z), fixed, z_up=True).anomaly_type != "manhole_cover"
+
+
+def test_a_small_lid_of_440_mm_is_a_cover():
+    x, y, z = road(noise=0.001, seed=2)
+    inside = np.hypot(x, y) <= 0.22
+    z = z.copy()
+    z[inside] -= 0.03
+    result = run_robust(cloud(x, y, z), CFG, z_up=True)
+    assert result.anomaly_type == "manhole_cover"
+    assert abs(result.objects[0].radius_m - 0.22) / 0.22 < 0.01
+
+
+def test_noise_blobs_of_a_far_road_are_within_its_noise_and_do_not_decide():
+    """Blobs a few road sigmas high and a few cells across are noise; a 4 cm box on the same road is not."""
+    from dataclasses import replace
+
+    x, y, z = correlated_road(0.009, 0.03, seed=5)
+    no_test = replace(CFG, robust_other_sigmas=1e-6)
+    blobs = run_robust(cloud(x, y, z), no_test, z_up=True)
+    assert blobs.status == "abnormal" and blobs.anomaly_type == "other"
+    result = run_robust(cloud(x, y, z), CFG, z_up=True)
+    assert result.status == "normal", [(o.type, o.height_m, o.noise_m) for o in result.objects]
+    assert result.objects and all(o.within_noise for o in result.objects)
+    box = (np.abs(x - 0.1) < 0.15) & (np.abs(y + 0.1) < 0.12)
+    z = z.copy()
+    z[box] += 0.08
+    with_box = run_robust(cloud(x, y, z), CFG, z_up=True)
+    assert with_box.status == "abnormal" and with_box.anomaly_type == "other"
+    assert abs(with_box.height_m - 0.08) < 0.03  # its top and the road each carry 9 mm of noise

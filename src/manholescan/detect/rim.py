@@ -44,12 +44,13 @@ def rim_coverage_deg(xy: np.ndarray, centre: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class PointHeights:
-    """The points behind a height grid: plane-frame x, y and height (N,) each, and the global road refit."""
+    """The points behind a height grid: plane-frame x, y and height (N,) each, the global road refit and its cell noise."""
 
     x: np.ndarray
     y: np.ndarray
     height: np.ndarray
     reference: LocalPlane | None = None
+    noise_m: float = 0.0
 
     def xy(self, index: np.ndarray) -> np.ndarray:
         """Plane-frame x-y (K, 2) of the indexed points."""

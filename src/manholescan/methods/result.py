@@ -45,6 +45,8 @@ class FoundObject:
     uncertainty_m: float | None = None
     partial: bool | None = None
     polygon: np.ndarray | None = None
+    noise_m: float | None = None  # robust: the residual sigma of the road ring around the object
+    within_noise: bool = False  # robust: an other object no taller than the noise of that road
 
 
 @dataclass

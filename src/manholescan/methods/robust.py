@@ -158,7 +158,10 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
 
     near_xy = grid.centres(near_ij)
     off_lid = np.ones_like(lid)
-    off_lid[tuple(near_ij.T)] = np.abs(local[tuple(near_ij.T)] - lid_plane.at(near_xy)) > cfg.robust_lid_tolerance_m
+    # off the lid: beyond the tolerance, and beyond the noise of the lid's cells (where the depth noise
+    # does not average out in a cell, a fixed tolerance breaks the lid into pieces)
+    off_lid[tuple(near_ij.T)] = (np.abs(local[tuple(near_ij.T)] - lid_plane.at(near_xy))
+                                 > max(cfg.robust_lid_tolerance_m, cfg.robust_noise_sigmas * lid_plane.sigma_m))
     if walls is not None:
         off_lid |= walls
     edges = edge_midpoints(grid, lid, off_lid)
@@ -178,7 +181,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         fill = (~off_lid[tuple(seen_disk.T)]).mean() if len(seen_disk) else 0.0
         spill = 1.0 - in_disk.mean()
         is_circle = (
-            cfg.cover_radius_min_m <= circle.radius_m <= cfg.cover_radius_max_m
+            cfg.robust_cover_radius_min_m <= circle.radius_m <= cfg.cover_radius_max_m
             and circle.rms_m <= cfg.robust_circle_max_rms_fraction * circle.radius_m
             and rim_coverage_deg(edges, circle.centre) >= cfg.robust_min_rim_coverage_deg
             and fill >= cfg.robust_min_fill
@@ -238,10 +241,17 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     # below the floor by noise and roughness alone; 2 % of the core is a few cells even on a small lump
     highest = float(max(np.quantile(core_values, 1.0 - cfg.robust_other_quantile), 0.0))
     lowest = float(min(np.quantile(core_values, cfg.robust_other_quantile), 0.0))
+    # the road's noise around the object: its ring's residual, or the frame's border noise if larger (the
+    # ring leaves out the other regions, which on a noisy road are the noise's own highest blobs)
+    noise = max(road.sigma_m, 0.0 if points is None else points.noise_m)
     obj = FoundObject(
         index=np.zeros(0, dtype=np.int64), type="other", height_m=max(0.0, highest) + max(0.0, -lowest),
         highest_m=highest, lowest_m=lowest, centre=np.r_[centre_xy, float(np.median(values)) + _reference_at(points, centre_xy)],
-        shape="irregular",
+        shape="irregular", noise_m=noise,
+        # noise blobs of a far, noisy road stand a few of its sigmas high and are a few cells across; an
+        # object as large as a lid is not noise, whatever the ratio
+        within_noise=bool(max(0.0, highest) + max(0.0, -lowest) < cfg.robust_other_sigmas * noise
+                          and len(region_ij) * cell * cell < np.pi * cfg.robust_cover_radius_min_m**2),
     )
     return Region(filled, obj, lid)
 
@@ -260,7 +270,7 @@ def _disk_inside_arc(grid: HeightGrid, comp: np.ndarray, cfg: Config) -> np.ndar
     """
     xy = grid.centres(np.argwhere(comp))
     ring = CircleModel.from_estimate(xy) if len(xy) >= 10 else None
-    if ring is None or not (cfg.cover_radius_min_m <= ring.radius_m <= cfg.cover_radius_max_m + grid.cell_m):
+    if ring is None or not (cfg.robust_cover_radius_min_m <= ring.radius_m <= cfg.cover_radius_max_m + grid.cell_m):
         return None
     if ring.rms_m > cfg.robust_circle_max_rms_fraction * ring.radius_m:
         return None
@@ -308,7 +318,7 @@ def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region
     reach = 2.0 * cfg.cover_radius_max_m
     # a pair whose hull is under a quarter of the smallest lid cannot hold one (the halves of a tilted
     # lid span all of it); pieces of a gap ring are joined below
-    min_cells = 0.25 * np.pi * cfg.cover_radius_min_m**2 / grid.cell_m**2
+    min_cells = 0.25 * np.pi * cfg.robust_cover_radius_min_m**2 / grid.cell_m**2
     others = [r for r in regions if r.obj.type != "manhole_cover"]
     for a_index, a in enumerate(others):
         for b in others[a_index + 1 :]:
@@ -371,13 +381,16 @@ def road_plane(sample: np.ndarray, cfg: Config, rng: np.random.Generator):
     return first, inliers
 
 
-def border_road(grid: HeightGrid, height: np.ndarray, cfg: Config, rng: np.random.Generator) -> LocalPlane | None:
-    """The road plane of the height map, fit on the band of cells along the edge of the view.
+def border_road(grid: HeightGrid, height: np.ndarray, cfg: Config,
+                rng: np.random.Generator) -> tuple[LocalPlane | None, float]:
+    """The road plane of the height map, fit on the band of cells along the edge of the view, and the noise of its cells.
 
     The road surrounds whatever the camera is aimed at, so it holds the view's border even when a lid
     fills most of the frame (and a plane through half the lid and half the road, which can hold more
     points than either, does not). RANSAC over the band's cell means (5 mm: ~5 sigma of a cell mean),
-    then a weighted least-squares refit on its inliers.
+    then a weighted least-squares refit on its inliers. The noise is the robust sigma (1.4826 x MAD) of
+    every band cell's residual: the scatter of a road cell mean, whatever makes it (depth noise that does
+    or does not average out in a cell, roughness, undulation), with up to half the band on an object.
     """
     seen = fill_holes(grid.valid)
     inside = ndimage.distance_transform_edt(np.pad(seen, 1))[1:-1, 1:-1] * grid.cell_m
@@ -386,13 +399,17 @@ def border_road(grid: HeightGrid, height: np.ndarray, cfg: Config, rng: np.rando
     if len(ij) < 50:
         ij = np.argwhere(grid.valid)
     if len(ij) < 3:
-        return None
+        return None, 0.0
     xyz = np.c_[grid.centres(ij), height[tuple(ij.T)]]
     plane, inliers = ransac_plane(xyz, threshold_m=0.5 * cfg.robust_plane_threshold_m, sample_size=3,
                                   max_iterations=cfg.robust_plane_iterations, confidence=cfg.ransac_confidence,
                                   rng=rng)
     keep = inliers if inliers.sum() >= 3 else np.ones(len(ij), dtype=bool)
-    return fit_height_plane(xyz[keep, :2], xyz[keep, 2], grid.count[tuple(ij[keep].T)])
+    plane = fit_height_plane(xyz[keep, :2], xyz[keep, 2], grid.count[tuple(ij[keep].T)])
+    if plane is None:
+        return None, 0.0
+    residual = xyz[:, 2] - plane.at(xyz[:, :2])
+    return plane, 1.4826 * float(np.median(np.abs(residual - np.median(residual))))
 
 
 def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> MethodResult:
@@ -434,10 +451,13 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
     counts["cells"] = int(grid.valid.sum())
     with watch.stage("regions"):
         height = grid.mean.copy()
-        global_road = border_road(grid, height, cfg, rng)
+        global_road, noise = border_road(grid, height, cfg, rng)
         if global_road is not None:
             height[grid.valid] -= global_road.at(grid.centres(np.argwhere(grid.valid)))
-        off_road = grid.valid & (np.abs(height) > cfg.robust_object_threshold_m)
+        # off the road: beyond the fixed threshold, and beyond the noise of a road cell (a far or noisier
+        # sensor whose noise does not average out in a cell would otherwise fill the map with regions)
+        threshold = max(cfg.robust_object_threshold_m, cfg.robust_noise_sigmas * noise)
+        off_road = grid.valid & (np.abs(height) > threshold)
         # lone cells go (an outlier cell); thin lines stay (a lid's gap ring is one cell wide)
         neighbours = ndimage.convolve(off_road.astype(np.uint8), EIGHT.astype(np.uint8), mode="constant") - 1
         candidates = off_road & (neighbours >= 1)
@@ -447,7 +467,7 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
         order = [i + 1 for i in np.argsort(-sizes) if sizes[i] >= min_cells][:6]
         big = np.isin(labels, order)
     counts["regions"] = len(order)
-    points = PointHeights(x, y, h, global_road)
+    points = PointHeights(x, y, h, global_road, noise)
     regions: list[Region] = []
     with watch.stage("measure"):
         for lab in order:
@@ -487,12 +507,17 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
 
 
 def decide_robust(objects: list[FoundObject], cfg: Config) -> tuple[str, str, float]:
-    """A found cover decides (its height against 3 cm); otherwise the tallest other object above 3 cm."""
+    """A found cover decides (its height against 3 cm); otherwise the tallest other object above 3 cm.
+
+    An other object decides only if it is not ``within_noise`` (see ``_measure_window``): on a far, noisy
+    road the cell means form blobs a few centimetres high that are noise.
+    """
     covers = [o for o in objects if o.type == "manhole_cover"]
     if covers:
         cover = max(covers, key=lambda o: len(o.index))
         return ("abnormal" if cover.height_m > cfg.abnormal_height_m else "normal"), "manhole_cover", cover.height_m
-    tallest = max(objects, key=lambda o: o.height_m, default=None)
+    real = [o for o in objects if not o.within_noise]
+    tallest = max(real, key=lambda o: o.height_m, default=None)
     if tallest is not None and tallest.height_m > cfg.abnormal_height_m:
         return "abnormal", "other", tallest.height_m
     return "normal", "none", 0.0 if tallest is None else tallest.height_m

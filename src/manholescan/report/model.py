@@ -31,6 +31,8 @@ class DetectedObject:
     tilt_azimuth_deg: float | None = None
     height_uncertainty_cm: float | None = None
     partial: bool | None = None
+    road_noise_cm: float | None = None
+    within_noise: bool | None = None
 
 
 @dataclass

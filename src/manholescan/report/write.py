@@ -108,7 +108,10 @@ def summary_text(inspection: Inspection) -> str:
             size = f", side {obj.side_m:.3f} m"
         elif obj.radius_m is not None:
             size = f", radius {obj.radius_m:.3f} m"
-        lines.append(f"  {obj.type}: {obj.height_cm:.2f} cm, centre ({where}) m{size}, {obj.points} points")
+        noise = ""
+        if obj.within_noise:
+            noise = f" (within the noise of the road around it, sigma {obj.road_noise_cm * 10:.1f} mm: not counted)"
+        lines.append(f"  {obj.type}: {obj.height_cm:.2f} cm, centre ({where}) m{size}, {obj.points} points{noise}")
         if obj.mean_offset_cm is not None:
             flags = " (partly out of frame)" if obj.partial else ""
             lines.append(
