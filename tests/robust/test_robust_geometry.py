@@ -201,7 +201,7 @@ def test_near_flush_lid_seen_from_above_is_found_by_its_gap_walls(seed):
 
 
 def test_deep_point_cells_marks_a_wall_inside_cells_not_the_noise():
-    from manholescan.segment.grid import deep_point_cells, height_grid, local_noise
+    from manholescan.segment.grid import cell_std, deep_point_cells, height_grid, local_noise
 
     rng = np.random.default_rng(4)
     x, y = rng.uniform(0, 0.4, 40_000), rng.uniform(0, 0.4, 40_000)
@@ -210,9 +210,10 @@ def test_deep_point_cells_marks_a_wall_inside_cells_not_the_noise():
     h[wall] = -rng.uniform(0.0, 0.03, wall.sum())
     grid = height_grid(x, y, h, cell_m=0.01)
     member = np.ones(len(x), dtype=bool)
-    noise = local_noise(grid, h, member)
+    std = cell_std(grid, h, member)
+    noise = local_noise(std)
     assert 0.0015 < np.median(noise) < 0.0025
-    deep = deep_point_cells(grid, h, member, np.maximum(0.008, 4.0 * noise))
+    deep = deep_point_cells(grid, h, member, np.maximum(0.008, 4.0 * noise), std)
     assert deep[20].all()  # the column of cells holding the wall
     assert deep.sum() - deep[20].sum() <= 2  # noise at 4 sigma: (almost) nothing else
 

@@ -22,7 +22,8 @@ from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.planes import LocalPlane, fit_height_plane
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
 from ..segment.cells import EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, seen_near
-from ..segment.grid import HeightGrid, deep_point_cells, fill_holes, height_grid, local_noise, without_points
+from ..segment.grid import (HeightGrid, cell_std, deep_point_cells, fill_holes, height_grid, local_noise,
+                            without_points)
 from ..segment.plane import require_road
 from .result import FoundObject, MethodResult, Stopwatch
 
@@ -291,8 +292,9 @@ def _cover_from_gap_walls(grid: HeightGrid, height: np.ndarray, h: np.ndarray, n
     by a few millimetres: the map of means does not show it. "Well below" is ``robust_gap_sigmas`` times
     the local depth noise (and at least the object threshold).
     """
-    limit = np.maximum(cfg.robust_object_threshold_m, cfg.robust_gap_sigmas * local_noise(grid, h, near))
-    walls = deep_point_cells(grid, h, near, limit) & grid.valid
+    std = cell_std(grid, h, near)
+    limit = np.maximum(cfg.robust_object_threshold_m, cfg.robust_gap_sigmas * local_noise(std))
+    walls = deep_point_cells(grid, h, near, limit, std) & grid.valid
     if not walls.any():
         return None
     labels, n = ndimage.label(ndimage.binary_closing(walls | big, EIGHT), EIGHT)

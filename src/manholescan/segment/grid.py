@@ -110,20 +110,26 @@ def without_points(grid: HeightGrid, height: np.ndarray, index: np.ndarray) -> H
                       grid.cell_of)
 
 
-def local_noise(grid: HeightGrid, height: np.ndarray, member: np.ndarray, *, block: int = 4) -> np.ndarray:
-    """Per cell, the depth noise around it: the median of the per-cell height std over its block of cells.
+def cell_std(grid: HeightGrid, height: np.ndarray, member: np.ndarray) -> np.ndarray:
+    """Per cell, the standard deviation of its member points' heights (``inf`` under three points).
 
-    ``member`` marks the points in the grid's means (``without_points`` took the others out). The median
-    over a ``block`` x ``block`` square ignores the few cells a thin structure (a gap's wall) crosses;
-    a cell of a block without any cell of three points gets the frame's median.
+    ``member`` marks the points in the grid's means (``without_points`` took the others out).
     """
     size = grid.count.size
     flat = np.where(member, grid.cell_of, size)
     square = np.bincount(flat, weights=height * height, minlength=size + 1)[:size].reshape(grid.count.shape)
     count = grid.count
     var = np.divide(square, count, out=np.zeros_like(square), where=count > 0) - grid.mean**2
-    std = np.where(count >= 3, np.sqrt(np.clip(var, 0.0, None)), np.inf)
-    nx, ny = count.shape
+    return np.where(count >= 3, np.sqrt(np.clip(var, 0.0, None)), np.inf)
+
+
+def local_noise(std: np.ndarray, *, block: int = 4) -> np.ndarray:
+    """Per cell, the depth noise around it: the median of the per-cell height std (``cell_std``) over its block of cells.
+
+    The median over a ``block`` x ``block`` square ignores the few cells a thin structure (a gap's wall)
+    crosses; a cell of a block without any cell of three points gets the frame's median.
+    """
+    nx, ny = std.shape
     padded = np.pad(std, ((0, -nx % block), (0, -ny % block)), constant_values=np.inf)
     bx, by = padded.shape[0] // block, padded.shape[1] // block
     blocks = np.sort(padded.reshape(bx, block, by, block).transpose(0, 2, 1, 3).reshape(bx, by, -1), axis=2)
@@ -135,12 +141,19 @@ def local_noise(grid: HeightGrid, height: np.ndarray, member: np.ndarray, *, blo
 
 
 def deep_point_cells(grid: HeightGrid, height: np.ndarray, member: np.ndarray, limit: np.ndarray,
-                     *, min_points: int = 2) -> np.ndarray:
+                     std: np.ndarray, *, min_points: int = 2) -> np.ndarray:
     """Cells holding at least ``min_points`` member points more than ``limit`` (per cell, metres) below their cell's mean.
 
     A gap seen along its width is a wall: its points run centimetres down at one place, while the cell
-    mean, shared with the lid and the frame, moves by millimetres.
+    mean, shared with the lid and the frame, moves by millimetres. Only cells whose spread allows it
+    (``min_points`` deviations of ``limit`` need n std^2 >= min_points limit^2; ``std`` from ``cell_std``)
+    have their points looked at.
     """
     size = grid.count.size
-    below = member & (height - grid.per_point(grid.mean, 0.0) < -grid.per_point(limit, np.inf))
-    return (np.bincount(grid.cell_of[below], minlength=size + 1)[:size] >= min_points).reshape(grid.count.shape)
+    finite = np.isfinite(std)
+    spread = np.zeros_like(finite)
+    spread[finite] = grid.count[finite] * std[finite] ** 2 >= min_points * limit[finite] ** 2
+    index = np.flatnonzero(member & grid.per_point(spread, False))
+    cells = grid.cell_of[index]
+    below = height[index] - grid.mean.ravel()[cells] < -limit.ravel()[cells]
+    return (np.bincount(cells[below], minlength=size + 1)[:size] >= min_points).reshape(grid.count.shape)
