@@ -294,3 +294,18 @@ def test_noise_blobs_of_a_far_road_are_within_its_noise_and_do_not_decide():
     with_box = run_robust(cloud(x, y, z), CFG, z_up=True)
     assert with_box.status == "abnormal" and with_box.anomaly_type == "other"
     assert abs(with_box.height_m - 0.08) < 0.03  # its top and the road each carry 9 mm of noise
+
+
+def test_square_lid_with_a_patch_of_no_data_at_its_edge_is_still_a_square():
+    """A dark or specular patch where the camera saw nothing is not a hole in the lid."""
+    x, y, z = road(noise=0.001, seed=6)
+    side = 0.6
+    inside = (np.abs(x) <= side / 2) & (np.abs(y) <= side / 2)
+    z = z.copy()
+    z[inside] -= 0.04
+    # two 24 cm patches of no data across two edges: an eighth of the lid unseen
+    seen = (np.hypot(x - side / 2, y - 0.05) > 0.12) & (np.hypot(x + 0.08, y + side / 2) > 0.12)
+    result = run_robust(cloud(x[seen], y[seen], z[seen]), CFG, z_up=True)
+    cover = [o for o in result.objects if o.type == "manhole_cover"]
+    assert cover and cover[0].shape == "square", [(o.type, o.shape) for o in result.objects]
+    assert abs(cover[0].height_m - 0.04) < 0.001

@@ -57,7 +57,12 @@ def outline_cells(grid: HeightGrid, obj: FoundObject) -> np.ndarray:
         cells = disk_cells(grid, obj.centre[:2], float(obj.radius_m or 0.0))
         mask[tuple(cells.T)] = True
         return mask
-    corners = np.asarray(obj.polygon)
+    return polygon_cells(grid, np.asarray(obj.polygon))
+
+
+def polygon_cells(grid: HeightGrid, corners: np.ndarray) -> np.ndarray:
+    """Mask of the cells whose centres lie inside a convex polygon (corners in order, (K, 2))."""
+    mask = np.zeros(grid.count.shape, dtype=bool)
     box = disk_cells(grid, corners.mean(axis=0), float(np.max(np.linalg.norm(corners - corners.mean(axis=0), axis=1))))
     xy = grid.centres(box)
     ends = np.roll(corners, -1, axis=0)
@@ -166,7 +171,6 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     if walls is not None:
         off_lid |= walls
     edges = edge_midpoints(grid, lid, off_lid)
-    area = len(lid_ij) * cell * cell
     circle = CircleModel.from_estimate(edges) if len(edges) >= 10 else None
     rect = RectangleModel.from_estimate(edges if len(edges) >= 10 else lid_xy) if len(lid_ij) >= 10 else None
     shape, outline_xy = "irregular", None
@@ -200,7 +204,13 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
             partial = bool(seen_frac.mean() < 0.95)
     if shape == "irregular" and rect is not None:
         long_side, short_side = rect.sides_m
-        rect_fill = area / max(long_side * short_side, 1e-9)
+        # fill, as for a circle: the seen cells of the rectangle that lie on the lid's plane (a patch where
+        # the camera saw nothing, specular or dark, is not a hole in the lid), over at least half of it
+        in_rect = polygon_cells(grid, rect.corners)
+        seen_rect = in_rect & valid
+        rect_fill = (seen_rect & ~off_lid).sum() / max(1, seen_rect.sum())
+        if seen_rect.sum() < 0.5 * in_rect.sum():
+            rect_fill = 0.0
         if (cfg.square_side_min_m <= short_side and long_side <= cfg.square_side_max_m
                 and long_side <= 1.15 * short_side and rect_fill >= 0.9):
             shape, outline_xy = "square", rect.corners
