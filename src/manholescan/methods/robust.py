@@ -204,11 +204,12 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
             partial = bool(seen_frac.mean() < 0.95)
     if shape == "irregular" and rect is not None:
         long_side, short_side = rect.sides_m
-        # fill, as for a circle: the seen cells of the rectangle that lie on the lid's plane (a patch where
-        # the camera saw nothing, specular or dark, is not a hole in the lid), over at least half of it
+        # fill: the share of the rectangle's seen cells that are lid cells (a patch where the camera saw
+        # nothing, specular or dark, is not a hole in the lid), over at least half of it; a circle's lid
+        # fills pi/4 of its bounding square
         in_rect = polygon_cells(grid, rect.corners)
         seen_rect = in_rect & valid
-        rect_fill = (seen_rect & ~off_lid).sum() / max(1, seen_rect.sum())
+        rect_fill = (seen_rect & lid).sum() / max(1, seen_rect.sum())
         if seen_rect.sum() < 0.5 * in_rect.sum():
             rect_fill = 0.0
         if (cfg.square_side_min_m <= short_side and long_side <= cfg.square_side_max_m
