@@ -204,16 +204,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
             partial = bool(seen_frac.mean() < 0.95)
     if shape == "irregular" and rect is not None:
         long_side, short_side = rect.sides_m
-        # fill: the share of the rectangle's seen cells that are lid cells (a patch where the camera saw
-        # nothing, specular or dark, is not a hole in the lid), over at least half of it; a circle's lid
-        # fills pi/4 of its bounding square
-        in_rect = polygon_cells(grid, rect.corners)
-        seen_rect = in_rect & valid
-        rect_fill = (seen_rect & lid).sum() / max(1, seen_rect.sum())
-        if seen_rect.sum() < 0.5 * in_rect.sum():
-            rect_fill = 0.0
         if (cfg.square_side_min_m <= short_side and long_side <= cfg.square_side_max_m
-                and long_side <= 1.15 * short_side and rect_fill >= 0.9):
+                and long_side <= 1.15 * short_side and _rectangle_fill(grid, rect, lid) >= 0.9):
             shape, outline_xy = "square", rect.corners
             ij = whole.cells_of(rect.corners)
             inside_grid = (ij >= 0).all(axis=1) & (ij < np.array(whole.count.shape)).all(axis=1)
@@ -266,6 +258,19 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
                           and len(region_ij) * cell * cell < np.pi * cfg.robust_cover_radius_min_m**2),
     )
     return Region(filled, obj, lid)
+
+
+def _rectangle_fill(grid: HeightGrid, rect: RectangleModel, lid: np.ndarray) -> float:
+    """The share of a rectangle's seen cells that are lid cells (0 when under half of it is seen).
+
+    A patch where the camera saw nothing (specular or dark) is not a hole in the lid; a circle's lid
+    fills pi/4 of its bounding square.
+    """
+    in_rect = polygon_cells(grid, rect.corners)
+    seen = in_rect & grid.valid
+    if seen.sum() < 0.5 * in_rect.sum():
+        return 0.0
+    return float((seen & lid).sum() / max(1, seen.sum()))
 
 
 def _reference_at(points: PointHeights | None, xy: np.ndarray) -> float:
