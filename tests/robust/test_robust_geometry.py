@@ -309,3 +309,19 @@ def test_square_lid_with_a_patch_of_no_data_at_its_edge_is_still_a_square():
     cover = [o for o in result.objects if o.type == "manhole_cover"]
     assert cover and cover[0].shape == "square", [(o.type, o.shape) for o in result.objects]
     assert abs(cover[0].height_m - 0.04) < 0.001
+
+
+def test_an_object_within_the_noise_is_reported_as_such():
+    import json
+    from dataclasses import replace
+
+    from manholescan.io import Cloud
+    from manholescan.pipeline import inspect_cloud
+    from manholescan.report.write import report_json, summary_text
+
+    x, y, z = correlated_road(0.009, 0.03, seed=5)
+    inspection = inspect_cloud(Cloud(cloud(x, y, z)), replace(CFG, up="z"))
+    objects = json.loads(report_json(inspection))["objects"]
+    assert objects and all(o["within_noise"] is True and o["road_noise_cm"] > 0.5 for o in objects)
+    assert inspection.report.status == "normal"
+    assert "within the noise of the road around it" in summary_text(inspection)
