@@ -325,3 +325,30 @@ def test_an_object_within_the_noise_is_reported_as_such():
     assert objects and all(o["within_noise"] is True and o["road_noise_cm"] > 0.5 for o in objects)
     assert inspection.report.status == "normal"
     assert "within the noise of the road around it" in summary_text(inspection)
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_deep_sunk_lid_seen_obliquely_keeps_its_diameter(seed):
+    """The road's near edge hides a band of a 7 cm sunk lid: that side's visible edge is not the rim."""
+    from manholescan.io import Cloud
+    from manholescan.pipeline import inspect_cloud
+    from manholescan.simulate import Camera, simulate_points
+    from manholescan.simulate.catalogue import make_scene
+
+    camera = Camera(height_m=1.1, pitch_deg=58.0)
+    scene = make_scene("cover_sunk", np.random.default_rng(seed), camera=camera, offset_m=-0.07, radius_m=0.32,
+                       gap_width_m=0.006, undulation_amplitude_m=0.0)
+    points, _ = simulate_points(scene, camera, np.random.default_rng(seed))
+    cover = next(o for o in inspect_cloud(Cloud(points), CFG).report.objects if o.type == "manhole_cover")
+    truth = scene.truth(camera)
+    assert abs(cover.radius_m / truth["radius_m"] - 1) < 0.005  # was 0.85-0.95 % small
+
+
+def test_occluded_sectors_face_the_camera_on_a_sunk_lid_only():
+    from manholescan.detect.rim import occluded_sectors
+
+    camera = np.array([0.0, -1.0, 1.0])  # 1 m behind the lid's centre along -y, 1 m above the road
+    sunk = occluded_sectors(camera, np.zeros(2), 0.3, np.full(72, 0.05), np.zeros(72))
+    angle = -np.pi + (np.arange(72) + 0.5) * 2 * np.pi / 72
+    assert sunk.any() and np.all(np.sin(angle[sunk]) < 0)  # only the rim's half towards the camera
+    assert not occluded_sectors(camera, np.zeros(2), 0.3, np.full(72, -0.05), np.zeros(72)).any()  # raised

@@ -51,6 +51,7 @@ class PointHeights:
     height: np.ndarray
     reference: LocalPlane | None = None
     noise_m: float = 0.0
+    camera: np.ndarray | None = None  # the sensor's position (x, y, z) in the plane frame, when known
 
     def xy(self, index: np.ndarray) -> np.ndarray:
         """Plane-frame x-y (K, 2) of the indexed points."""
@@ -67,7 +68,7 @@ class PointHeights:
 def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, circle: CircleModel, *,
                             band_m: float = 0.02, tolerance_m: float = 0.01, top_m: float = 0.003,
                             stop_share: float = 0.25, bin_m: float = 0.002, sectors: int = 72,
-                            inner_bins: int = 5) -> CircleModel:
+                            inner_bins: int = 5, skip: np.ndarray | None = None) -> CircleModel:
     """Sub-cell rim: per angular sector, how far the lid's top surface reaches; a circle through those edges.
 
     ``lid_height(xy)`` is the lid plane in the points' height frame. In each sector, of the points within
@@ -80,8 +81,9 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     first ``inner_bins`` bins, which lie on the lid: E = sqrt(a^2 + (b^2 - a^2) n / n_inner) for a
     wedge. Depth noise moves points both ways along the rim and keeps their number, so this extent
     is not pushed outwards as the farthest lid point is (sectors without that density use it).
-    Sectors with too few points keep no edge; fewer than a third of the sectors with an edge returns
-    the input circle.
+    Sectors with too few points, and those ``skip`` marks (``sectors`` booleans: where the road's edge
+    hides the lid's rim from the camera), keep no edge; fewer than a third of the sectors with an edge
+    returns the input circle.
     """
     cells = disk_cells(grid, circle.centre, circle.radius_m + band_m + grid.cell_m,
                         inner=circle.radius_m - band_m - grid.cell_m)
@@ -117,6 +119,8 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     last = nb - 1 - usable[:, ::-1].argmax(axis=1)
     counts_on = on_lid.sum(axis=1)
     keep = has & (first <= 2) & (counts_on >= 5) & (total.sum(axis=1) - counts_on >= 5)
+    if skip is not None:
+        keep &= ~skip
     rows = np.flatnonzero(keep)
     # the extent of the lid's top surface from its point count (up to and with the stop bin)
     a, b = bins[0], bins[inner_bins]
@@ -138,3 +142,24 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     if refined is None or abs(refined.radius_m - circle.radius_m) > band_m:
         return circle
     return refined
+
+
+def occluded_sectors(camera: np.ndarray, centre: np.ndarray, radius_m: float, depth_m: np.ndarray,
+                     road_m: np.ndarray, *, sectors: int = 72, limit_m: float = 0.003) -> np.ndarray:
+    """Sectors of a sunk lid's rim that the road's edge hides from the camera by more than ``limit_m``.
+
+    ``depth_m`` (per sector, > 0 sunk) is how far the lid lies below the road at the rim and ``road_m``
+    the road's height there, both in the camera's height frame. A ray over the near edge of a sunk lid
+    descends H/D (camera height over the road H, horizontal distance D) and meets the lid a further
+    depth D / H inwards: that band of the lid is not seen, and its visible edge is not the rim.
+    """
+    angle = -np.pi + (np.arange(sectors) + 0.5) * 2 * np.pi / sectors
+    outward = np.c_[np.cos(angle), np.sin(angle)]
+    rim = centre + radius_m * outward
+    towards = camera[:2] - rim
+    distance = np.hypot(towards[:, 0], towards[:, 1])
+    above = np.maximum(camera[2] - road_m, 1e-6)
+    facing = np.einsum("ij,ij->i", outward, towards) / np.maximum(distance, 1e-9)
+    hidden = np.maximum(depth_m, 0.0) * distance / above * np.maximum(facing, 0.0)
+    return hidden > limit_m
+

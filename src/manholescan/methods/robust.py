@@ -17,7 +17,8 @@ from scipy import ndimage
 from .. import labels as L
 from .._checks import check_points
 from ..config import Config
-from ..detect.rim import PointHeights, edge_midpoints, refine_circle_on_points, rim_coverage_deg
+from ..detect.rim import (PointHeights, edge_midpoints, occluded_sectors, refine_circle_on_points,
+                          rim_coverage_deg)
 from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.planes import LocalPlane, fit_height_plane
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
@@ -26,6 +27,10 @@ from ..segment.grid import (HeightGrid, cell_std, deep_point_cells, fill_holes, 
                             without_points)
 from ..segment.plane import require_road
 from .result import FoundObject, MethodResult, Stopwatch
+
+
+#: the centre angles of the rim's 72 sectors (as ``detect.rim.refine_circle_on_points`` numbers them)
+sector_angles = -np.pi + (np.arange(72) + 0.5) * 2 * np.pi / 72
 
 
 @dataclass
@@ -194,10 +199,15 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         )
         if is_circle:
             if points is not None:
+                skip = None
+                if points.camera is not None:
+                    rim = circle.centre + circle.radius_m * np.c_[np.cos(sector_angles), np.sin(sector_angles)]
+                    road_z = road.at(rim) + np.array([_reference_at(points, xy) for xy in rim])
+                    skip = occluded_sectors(points.camera, circle.centre, circle.radius_m, -lid_plane.at(rim), road_z)
                 circle = refine_circle_on_points(
                     points, whole, lambda xy: road.at(xy) + lid_plane.at(xy), circle,
                     tolerance_m=max(0.01, cfg.robust_lid_tolerance_m), top_m=cfg.robust_rim_top_m,
-                    stop_share=cfg.robust_rim_stop_share,
+                    stop_share=cfg.robust_rim_stop_share, skip=skip,
                 )
                 ring_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
             shape, outline_xy = "circle", ring_xy
@@ -485,7 +495,8 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
         order = [i + 1 for i in np.argsort(-sizes) if sizes[i] >= min_cells][:6]
         big = np.isin(labels, order)
     counts["regions"] = len(order)
-    points = PointHeights(x, y, h, global_road, noise)
+    # a sensor-frame cloud has the camera at its origin: in the plane frame that is the translation
+    points = PointHeights(x, y, h, global_road, noise, translation.copy() if up == "sensor" else None)
     regions: list[Region] = []
     with watch.stage("measure"):
         for lab in order:
