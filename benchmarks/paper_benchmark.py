@@ -130,6 +130,9 @@ def main(argv: list[str] | None = None) -> int:
                                                                  paper_reference=False), "",
                 f"### Cover geometry of `--method {method}`", "", *geometry_lines(run, truth), "",
                 f"### Failure cases of `--method {method}`", "", *failure_lines(run), ""]
+        diagnosis = HERE / f"{method}_failures.md"  # why each one fails, written by hand from its elevation map
+        if diagnosis.exists():
+            out += [diagnosis.read_text(encoding="utf-8").rstrip(), ""]
     args.results.write_text("\n".join(out) + "\n", encoding="utf-8")
     print(f"wrote {args.results}")
     return 0
