@@ -202,7 +202,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
                 skip = None
                 if points.camera is not None:
                     rim = circle.centre + circle.radius_m * np.c_[np.cos(sector_angles), np.sin(sector_angles)]
-                    road_z = road.at(rim) + np.array([_reference_at(points, xy) for xy in rim])
+                    road_z = road.at(rim) + (0.0 if points.reference is None else points.reference.at(rim))
                     skip = occluded_sectors(points.camera, circle.centre, circle.radius_m, -lid_plane.at(rim), road_z)
                 circle = refine_circle_on_points(
                     points, whole, lambda xy: road.at(xy) + lid_plane.at(xy), circle,
