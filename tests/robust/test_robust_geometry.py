@@ -348,7 +348,12 @@ def test_occluded_sectors_face_the_camera_on_a_sunk_lid_only():
     from manholescan.detect.rim import occluded_sectors
 
     camera = np.array([0.0, -1.0, 1.0])  # 1 m behind the lid's centre along -y, 1 m above the road
-    sunk = occluded_sectors(camera, np.zeros(2), 0.3, np.full(72, 0.05), np.zeros(72))
+
+    def flat(xy):
+        return np.zeros(len(xy))
+
+    sunk = occluded_sectors(camera, np.zeros(2), 0.3, lambda xy: np.full(len(xy), 0.05), flat)
     angle = -np.pi + (np.arange(72) + 0.5) * 2 * np.pi / 72
     assert sunk.any() and np.all(np.sin(angle[sunk]) < 0)  # only the rim's half towards the camera
-    assert not occluded_sectors(camera, np.zeros(2), 0.3, np.full(72, -0.05), np.zeros(72)).any()  # raised
+    raised = occluded_sectors(camera, np.zeros(2), 0.3, lambda xy: np.full(len(xy), -0.05), flat)
+    assert not raised.any()

@@ -144,22 +144,21 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     return refined
 
 
-def occluded_sectors(camera: np.ndarray, centre: np.ndarray, radius_m: float, depth_m: np.ndarray,
-                     road_m: np.ndarray, *, sectors: int = 72, limit_m: float = 0.003) -> np.ndarray:
-    """Sectors of a sunk lid's rim that the road's edge hides from the camera by more than ``limit_m``.
+def occluded_sectors(camera: np.ndarray, centre: np.ndarray, radius_m: float, depth_at, road_at, *,
+                     sectors: int = 72, limit_m: float = 0.003) -> np.ndarray:
+    """Sectors of a sunk lid's rim (numbered as ``refine_circle_on_points`` does) that the road's edge hides.
 
-    ``depth_m`` (per sector, > 0 sunk) is how far the lid lies below the road at the rim and ``road_m``
-    the road's height there, both in the camera's height frame. A ray over the near edge of a sunk lid
-    descends H/D (camera height over the road H, horizontal distance D) and meets the lid a further
-    depth D / H inwards: that band of the lid is not seen, and its visible edge is not the rim.
+    ``depth_at(xy)`` is how far the lid lies below the road at rim points xy (> 0 sunk) and
+    ``road_at(xy)`` the road's height there, in the camera's height frame. A ray over the near edge of a
+    sunk lid descends H/D (camera height over the road H, horizontal distance D) and meets the lid a
+    further depth D / H inwards: over ``limit_m`` of the lid is not seen, and its visible edge is not the rim.
     """
     angle = -np.pi + (np.arange(sectors) + 0.5) * 2 * np.pi / sectors
     outward = np.c_[np.cos(angle), np.sin(angle)]
     rim = centre + radius_m * outward
     towards = camera[:2] - rim
     distance = np.hypot(towards[:, 0], towards[:, 1])
-    above = np.maximum(camera[2] - road_m, 1e-6)
+    above = np.maximum(camera[2] - road_at(rim), 1e-6)
     facing = np.einsum("ij,ij->i", outward, towards) / np.maximum(distance, 1e-9)
-    hidden = np.maximum(depth_m, 0.0) * distance / above * np.maximum(facing, 0.0)
+    hidden = np.maximum(depth_at(rim), 0.0) * distance / above * np.maximum(facing, 0.0)
     return hidden > limit_m
-

@@ -29,10 +29,6 @@ from ..segment.plane import require_road
 from .result import FoundObject, MethodResult, Stopwatch
 
 
-#: the centre angles of the rim's 72 sectors (as ``detect.rim.refine_circle_on_points`` numbers them)
-sector_angles = -np.pi + (np.arange(72) + 0.5) * 2 * np.pi / 72
-
-
 @dataclass
 class Region:
     """One off-road region of the height map and what was measured on it."""
@@ -201,9 +197,10 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
             if points is not None:
                 skip = None
                 if points.camera is not None:
-                    rim = circle.centre + circle.radius_m * np.c_[np.cos(sector_angles), np.sin(sector_angles)]
-                    road_z = road.at(rim) + (0.0 if points.reference is None else points.reference.at(rim))
-                    skip = occluded_sectors(points.camera, circle.centre, circle.radius_m, -lid_plane.at(rim), road_z)
+                    skip = occluded_sectors(
+                        points.camera, circle.centre, circle.radius_m, lambda xy: -lid_plane.at(xy),
+                        lambda xy: road.at(xy) + (0.0 if points.reference is None else points.reference.at(xy)),
+                    )
                 circle = refine_circle_on_points(
                     points, whole, lambda xy: road.at(xy) + lid_plane.at(xy), circle,
                     tolerance_m=max(0.01, cfg.robust_lid_tolerance_m), top_m=cfg.robust_rim_top_m,
