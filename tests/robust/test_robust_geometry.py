@@ -357,3 +357,16 @@ def test_occluded_sectors_face_the_camera_on_a_sunk_lid_only():
     assert sunk.any() and np.all(np.sin(angle[sunk]) < 0)  # only the rim's half towards the camera
     raised = occluded_sectors(camera, np.zeros(2), 0.3, lambda xy: np.full(len(xy), -0.05), flat)
     assert not raised.any()
+
+
+def test_a_crack_in_a_pits_floor_is_bridged():
+    """A 1 cm wide, 5 cm deep crack across a 2 cm deep pit is not the pit's depth: a tyre bridges it."""
+    x, y, z = road(noise=0.001, seed=7)
+    pit = (np.abs(x - 0.05) < 0.15) & (np.abs(y) < 0.12)
+    z = z.copy()
+    z[pit] -= 0.02
+    z[pit & (np.abs(y - 0.01) < 0.005)] -= 0.03
+    result = run_robust(cloud(x, y, z), CFG, z_up=True)
+    assert result.anomaly_type == "none" and result.status == "normal", [(o.type, o.height_m) for o in result.objects]
+    pits = [o for o in result.objects if o.type == "other"]
+    assert pits and abs(max(o.height_m for o in pits) - 0.02) < 0.002

@@ -246,12 +246,17 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     # extremes of 1 cm cell means (~1 mm noise each) over the region less its one-cell rim: a lump or a
     # pit's floor is a few cells across and keeps its top, while a crack or a gap ring piece one or two
     # cells wide (which a tyre bridges) has no core and no height
-    core_ij = np.argwhere(ndimage.binary_erosion(filled & valid))
-    core_values = local[tuple(core_ij.T)] if len(core_ij) else np.zeros(1)
+    core = ndimage.binary_erosion(filled & valid)
+    core_values = local[core] if core.any() else np.zeros(1)
+    # the floor as a tyre meets it: a trough one or two cells wide inside the region (the gap ring of a
+    # lid not recognised, a crack in a pit's floor, a noise dip) is bridged by a grey closing over 3 x 3
+    # cells; the top keeps the cell means (a lump's top is what a tyre hits)
+    level = np.where(valid & np.isfinite(local), local, float(np.median(local[tuple(region_ij.T)])))
+    low_values = ndimage.grey_closing(level, size=(3, 3))[core] if core.any() else np.zeros(1)
     # the 2nd and 98th percentiles, not the extremes: the lowest of hundreds of cell means sits 1-2 mm
     # below the floor by noise and roughness alone; 2 % of the core is a few cells even on a small lump
     highest = float(max(np.quantile(core_values, 1.0 - cfg.robust_other_quantile), 0.0))
-    lowest = float(min(np.quantile(core_values, cfg.robust_other_quantile), 0.0))
+    lowest = float(min(np.quantile(low_values, cfg.robust_other_quantile), 0.0))
     # the road's noise around the object: its ring's residual, or the frame's border noise if larger (the
     # ring leaves out the other regions, which on a noisy road are the noise's own highest blobs)
     noise = max(road.sigma_m, 0.0 if points is None else points.noise_m)
