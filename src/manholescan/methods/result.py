@@ -45,7 +45,7 @@ class FoundObject:
     uncertainty_m: float | None = None
     partial: bool | None = None
     polygon: np.ndarray | None = None
-    noise_m: float | None = None  # robust: the residual sigma of the road ring around the object
+    noise_m: float | None = None  # robust, other objects: the road's noise around it (ring or border sigma)
     within_noise: bool = False  # robust: an other object no taller than the noise of that road
 
 
