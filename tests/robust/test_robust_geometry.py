@@ -370,3 +370,18 @@ def test_a_crack_in_a_pits_floor_is_bridged():
     assert result.anomaly_type == "none" and result.status == "normal", [(o.type, o.height_m) for o in result.objects]
     pits = [o for o in result.objects if o.type == "other"]
     assert pits and abs(max(o.height_m for o in pits) - 0.02) < 0.002
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_near_flush_lid_with_its_frame_at_lid_level_keeps_its_diameter(seed):
+    """Where a sector shows no end of the lid (an unseen gap), the frame at lid level is not counted as lid."""
+    from manholescan.simulate import Camera, simulate_points
+    from manholescan.simulate.catalogue import make_scene
+
+    camera = Camera(height_m=1.0, pitch_deg=70.0)
+    scene = make_scene("cover_flush", np.random.default_rng(seed), camera=camera, offset_m=-0.003, gap_width_m=0.006,
+                       radius_m=0.31, frame_offset_m=0.0, undulation_amplitude_m=0.0)
+    points, _ = simulate_points(scene, camera, np.random.default_rng(seed))
+    result = run_robust(points, CFG)
+    cover = next(o for o in result.objects if o.type == "manhole_cover")
+    assert abs(cover.radius_m / scene.truth(camera)["radius_m"] - 1) < 0.01  # was 2.4-2.5 % large
