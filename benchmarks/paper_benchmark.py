@@ -47,7 +47,7 @@ def geometry_lines(run, truth_csv: Path) -> list[str]:
     import numpy as np
 
     truth = {row["file"]: row for row in load_csv(truth_csv)}
-    centre_mm, diameter_pct = [], []
+    centre_mm, diameter_pct, names = [], [], []
     for row in load_csv(run.results_csv):
         t = truth.get(Path(row["file"]).name)
         if not t or not row.get("report") or t["anomaly_type"] != "manhole_cover" or t["partial"] == "True":
@@ -59,10 +59,14 @@ def geometry_lines(run, truth_csv: Path) -> list[str]:
         c = circles[0]
         truth_centre = np.array([float(t["cover_cx_m"]), float(t["cover_cy_m"]), float(t["cover_cz_m"])])
         centre_mm.append(1000 * float(np.linalg.norm(np.array(c["centre_m"]) - truth_centre)))
-        diameter_pct.append(100 * abs(c["radius_m"] - float(t["radius_m"])) / float(t["radius_m"]))
+        diameter_pct.append(100 * (c["radius_m"] - float(t["radius_m"])) / float(t["radius_m"]))
+        names.append(t["scene"])
     if not centre_mm:
         return ["no circular cover fully in view was found"]
-    c, d = np.array(centre_mm), np.array(diameter_pct)
+    c, signed = np.array(centre_mm), np.array(diameter_pct)
+    d = np.abs(signed)
+    misses = [f"{name} ({cm:.1f} mm, {sd:+.2f} %)" for name, cm, sd in zip(names, c, signed, strict=True)
+              if cm > 10 or abs(sd) > 1]
     return [
         "| measure (circular covers fully in view, found as circles) | n | median | 95th pct | max | within target |",
         "|---|---:|---:|---:|---:|---:|",
@@ -70,6 +74,9 @@ def geometry_lines(run, truth_csv: Path) -> list[str]:
         f"{(c <= 10).mean():.0%} within 10 mm |",
         f"| diameter error (%) | {len(d)} | {np.median(d):.2f} | {np.percentile(d, 95):.2f} | {d.max():.2f} | "
         f"{(d <= 1).mean():.0%} within 1 % |",
+        "",
+        f"Outside a target (centre error, signed diameter error): {', '.join(misses[:20]) if misses else 'none'}"
+        + (f" and {len(misses) - 20} more." if len(misses) > 20 else "."),
     ]
 
 
