@@ -395,22 +395,9 @@ def subset_truth(truth: Path, every: int, name: str) -> Path:
 # -- scoring --------------------------------------------------------------------------------------
 def centre_errors(run, truth_csv: Path) -> dict[str, tuple[float, float]]:
     """file -> (centre error mm, radius error %) of the first circle found, circular covers fully in view."""
-    from manholescan.evaluate import load_csv
+    from manholescan.benchmark import circle_errors
 
-    truth = {row["file"]: row for row in load_csv(truth_csv)}
-    out = {}
-    for row in load_csv(run.results_csv):
-        t = truth.get(Path(row["file"]).name)
-        if not t or not row.get("report") or t["anomaly_type"] != "manhole_cover" or t["partial"] == "True":
-            continue
-        report = json.loads((run.results_csv.parent / row["report"]).read_text())
-        circles = [o for o in report["objects"] if o["type"] == "manhole_cover" and o.get("shape") == "circle"]
-        if circles:
-            c = circles[0]
-            tc = np.array([float(t["cover_cx_m"]), float(t["cover_cy_m"]), float(t["cover_cz_m"])])
-            out[t["file"]] = (1000 * float(np.linalg.norm(np.array(c["centre_m"]) - tc)),
-                              100 * abs(c["radius_m"] - float(t["radius_m"])) / float(t["radius_m"]))
-    return out
+    return {f: (c, abs(d)) for f, (c, d) in circle_errors(run.results_csv, truth_csv).items()}
 
 
 def failures(run, truth_csv: Path) -> list[dict]:
@@ -468,19 +455,9 @@ def _num(text) -> str:
 
 
 def geometry_table(run, truth_csv: Path) -> list[str]:
-    geo = centre_errors(run, truth_csv)
-    if not geo:
-        return ["no circular cover fully in view was found"]
-    c = np.array([g[0] for g in geo.values()])
-    d = np.array([g[1] for g in geo.values()])
-    return [
-        "| measure (circular covers fully in view, found as circles) | n | median | 95th pct | max | within target |",
-        "|---|---:|---:|---:|---:|---:|",
-        (f"| centre error (mm, 3-D) | {len(c)} | {np.median(c):.1f} | {np.percentile(c, 95):.1f} | {c.max():.1f} | "
-        f"{(c <= 10).mean():.0%} within 10 mm |"),
-        (f"| diameter error (%) | {len(d)} | {np.median(d):.2f} | {np.percentile(d, 95):.2f} | {d.max():.2f} | "
-        f"{(d <= 1).mean():.0%} within 1 % |"),
-    ]
+    from manholescan.benchmark import circle_errors, geometry_markdown
+
+    return geometry_markdown(circle_errors(run.results_csv, truth_csv))
 
 
 def standard_figures(results: Path = HERE / "RESULTS.md") -> str:

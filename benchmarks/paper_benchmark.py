@@ -17,8 +17,8 @@ import time
 from pathlib import Path
 
 from manholescan import Config, __version__
-from manholescan.benchmark import (BENCHMARK_SCENES, BENCHMARK_SEED, BenchmarkRun, ensure_dataset,
-                                   run_on_dataset)
+from manholescan.benchmark import (BENCHMARK_SCENES, BENCHMARK_SEED, BenchmarkRun, circle_errors,
+                                   ensure_dataset, geometry_markdown, run_on_dataset)
 from manholescan.evaluate import compare_markdown, evaluate, load_csv, write_report
 from manholescan.evaluate.tables import markdown_report
 
@@ -42,42 +42,7 @@ def failure_lines(run, limit: int = 40) -> list[str]:
 
 def geometry_lines(run, truth_csv: Path) -> list[str]:
     """Cover centre and diameter against the truth, for circular covers fully in view that were found."""
-    import json
-
-    import numpy as np
-
-    truth = {row["file"]: row for row in load_csv(truth_csv)}
-    centre_mm, diameter_pct, names = [], [], []
-    for row in load_csv(run.results_csv):
-        t = truth.get(Path(row["file"]).name)
-        if not t or not row.get("report") or t["anomaly_type"] != "manhole_cover" or t["partial"] == "True":
-            continue
-        report = json.loads((run.results_csv.parent / row["report"]).read_text())
-        circles = [o for o in report["objects"] if o["type"] == "manhole_cover" and o.get("shape") == "circle"]
-        if not circles:
-            continue
-        c = circles[0]
-        truth_centre = np.array([float(t["cover_cx_m"]), float(t["cover_cy_m"]), float(t["cover_cz_m"])])
-        centre_mm.append(1000 * float(np.linalg.norm(np.array(c["centre_m"]) - truth_centre)))
-        diameter_pct.append(100 * (c["radius_m"] - float(t["radius_m"])) / float(t["radius_m"]))
-        names.append(t["scene"])
-    if not centre_mm:
-        return ["no circular cover fully in view was found"]
-    c, signed = np.array(centre_mm), np.array(diameter_pct)
-    d = np.abs(signed)
-    misses = [f"{name} ({cm:.1f} mm, {sd:+.2f} %)" for name, cm, sd in zip(names, c, signed, strict=True)
-              if cm > 10 or abs(sd) > 1]
-    return [
-        "| measure (circular covers fully in view, found as circles) | n | median | 95th pct | max | within target |",
-        "|---|---:|---:|---:|---:|---:|",
-        f"| centre error (mm, 3-D) | {len(c)} | {np.median(c):.1f} | {np.percentile(c, 95):.1f} | {c.max():.1f} | "
-        f"{(c <= 10).mean():.0%} within 10 mm |",
-        f"| diameter error (%) | {len(d)} | {np.median(d):.2f} | {np.percentile(d, 95):.2f} | {d.max():.2f} | "
-        f"{(d <= 1).mean():.0%} within 1 % |",
-        "",
-        f"Outside a target (centre error, signed diameter error): {', '.join(misses[:20]) if misses else 'none'}"
-        + (f" and {len(misses) - 20} more." if len(misses) > 20 else "."),
-    ]
+    return geometry_markdown(circle_errors(run.results_csv, truth_csv))
 
 
 def main(argv: list[str] | None = None) -> int:
