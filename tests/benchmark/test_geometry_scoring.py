@@ -1,0 +1,31 @@
+"""The benchmark's cover geometry scoring: centre and diameter errors against the truth."""
+
+import json
+
+from manholescan.benchmark import circle_errors, geometry_markdown
+
+TRUTH = ("scene,file,anomaly_type,partial,cover_cx_m,cover_cy_m,cover_cz_m,radius_m\n"
+         "a,a.ply,manhole_cover,False,0.0,0.0,1.0,0.300000\n"
+         "b,b.ply,manhole_cover,False,0.0,0.0,1.0,0.300000\n"
+         "c,c.ply,manhole_cover,True,0.0,0.0,1.0,0.300000\n"
+         "d,d.ply,other,False,nan,nan,nan,nan\n")
+
+
+def test_circle_errors_and_the_covers_outside_a_target(tmp_path):
+    (tmp_path / "truth.csv").write_text(TRUTH)
+    rows = ["file,report"]
+    found = {"a": ([0.003, 0.004, 1.0], 0.3027), "b": ([0.0, 0.02, 1.0], 0.2946), "c": ([0.0, 0.0, 1.0], 0.2),
+             "d": ([0.0, 0.0, 1.0], 0.3)}
+    for name, (centre, radius) in found.items():
+        report = {"objects": [{"type": "manhole_cover" if name != "d" else "other", "shape": "circle",
+                               "centre_m": centre, "radius_m": radius}]}
+        (tmp_path / f"{name}.json").write_text(json.dumps(report))
+        rows.append(f"/data/{name}.ply,{name}.json")
+    (tmp_path / "results.csv").write_text("\n".join(rows) + "\n")
+    errors = circle_errors(tmp_path / "results.csv", tmp_path / "truth.csv")
+    assert set(errors) == {"a.ply", "b.ply"}  # c is partly out of view, d is not a cover
+    assert abs(errors["a.ply"][0] - 5.0) < 1e-9 and abs(errors["a.ply"][1] - 0.9) < 1e-9
+    assert abs(errors["b.ply"][0] - 20.0) < 1e-9 and abs(errors["b.ply"][1] + 1.8) < 1e-9
+    lines = geometry_markdown(errors)
+    assert "50% within 10 mm" in lines[2] and "50% within 1 %" in lines[3]
+    assert lines[-1] == "Outside a target (centre error, signed diameter error): b (20.0 mm, -1.80 %)."
