@@ -324,36 +324,16 @@ def render(scene, camera, s: int) -> tuple[np.ndarray, np.ndarray]:
 
 def write_scenes(out: Path, items, progress=None) -> Path:
     """Write each (index, scene, camera, s) as PLY (+ a depth PNG every 3rd) and truth.csv; return truth.csv."""
-    from manholescan.io.ply import write_ply
-    from manholescan.simulate.dataset import (
-        TRUTH_COLUMNS,
-        _csv_value,
-        write_depth_png,
-        write_intrinsics,
-    )
+    from manholescan.simulate.dataset import write_scene_files, write_truth_csv
 
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for done, (i, scene, camera, s) in enumerate(items, 1):
         points, depth = render(scene, camera, s)
-        name = scene.name
-        write_ply(out / f"{name}.ply", points, coordinate_dtype="f4")
-        depth_file = ""
-        if i % 3 == 0:
-            depth_file = f"{name}_depth.png"
-            write_depth_png(out / depth_file, depth)
-            write_intrinsics(out / f"{name}_intrinsics.json", camera)
-        truth = scene.truth(camera)
-        truth["file"] = f"{name}.ply"
-        truth["depth_file"] = depth_file
-        rows.append([_csv_value(truth[c]) for c in TRUTH_COLUMNS])
+        rows.append(write_scene_files(out, scene, camera, points, depth if i % 3 == 0 else None))
         if progress:
             progress(done)
-    with open(out / "truth.csv", "w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(TRUTH_COLUMNS)
-        writer.writerows(rows)
-    return out / "truth.csv"
+    return write_truth_csv(out / "truth.csv", rows)
 
 
 def ensure_set(folder: Path, n: int, seed: int) -> tuple[Path, dict]:
@@ -382,14 +362,11 @@ def ensure_set(folder: Path, n: int, seed: int) -> tuple[Path, dict]:
 
 def subset_truth(truth: Path, every: int, name: str) -> Path:
     """A truth.csv beside ``truth`` with every ``every``-th row (scene index % every == 0)."""
+    from manholescan.simulate.dataset import write_truth_csv
+
     with open(truth, newline="", encoding="utf-8") as fh:
         rows = list(csv.reader(fh))
-    out = truth.parent / name
-    with open(out, "w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(rows[0])
-        writer.writerows(r for r in rows[1:] if int(r[0].split("_")[-1]) % every == 0)
-    return out
+    return write_truth_csv(truth.parent / name, [r for r in rows[1:] if int(r[0].split("_")[-1]) % every == 0])
 
 
 # -- scoring --------------------------------------------------------------------------------------

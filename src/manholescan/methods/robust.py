@@ -199,7 +199,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
                 if points.camera is not None:
                     skip = occluded_sectors(
                         points.camera, circle.centre, circle.radius_m, lambda xy: -lid_plane.at(xy),
-                        lambda xy: road.at(xy) + (0.0 if points.reference is None else points.reference.at(xy)),
+                        lambda xy: road.at(xy) + _reference_heights(points, xy),
                     )
                 circle = refine_circle_on_points(
                     points, whole, lambda xy: road.at(xy) + lid_plane.at(xy), circle,
@@ -262,7 +262,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     noise = max(road.sigma_m, 0.0 if points is None else points.noise_m)
     obj = FoundObject(
         index=np.zeros(0, dtype=np.int64), type="other", height_m=max(0.0, highest) + max(0.0, -lowest),
-        highest_m=highest, lowest_m=lowest, centre=np.r_[centre_xy, float(np.median(values)) + _reference_at(points, centre_xy)],
+        highest_m=highest, lowest_m=lowest,
+        centre=np.r_[centre_xy, float(np.median(values)) + _reference_at(points, centre_xy)],
         shape="irregular", noise_m=noise,
         # noise blobs of a far, noisy road stand a few of its sigmas high and are a few cells across; an
         # object as large as a lid is not noise, whatever the ratio
@@ -285,11 +286,17 @@ def _rectangle_fill(grid: HeightGrid, rect: RectangleModel, lid: np.ndarray) -> 
     return float((seen & lid).sum() / max(1, seen.sum()))
 
 
-def _reference_at(points: PointHeights | None, xy: np.ndarray) -> float:
-    """The global road refit's height at xy in the plane frame (0 without one): the grid's heights are over it."""
+def _reference_heights(points: PointHeights | None, xy: np.ndarray) -> np.ndarray:
+    """The global road refit's heights at positions xy (K, 2), plane frame (0 without one): the grid's are over it."""
+    xy = np.asarray(xy)
     if points is None or points.reference is None:
-        return 0.0
-    return float(points.reference.at(np.asarray(xy)[None])[0])
+        return np.zeros(len(xy))
+    return points.reference.at(xy)
+
+
+def _reference_at(points: PointHeights | None, xy: np.ndarray) -> float:
+    """``_reference_heights`` at one position xy (2,)."""
+    return float(_reference_heights(points, np.asarray(xy)[None])[0])
 
 
 def _disk_inside_arc(grid: HeightGrid, comp: np.ndarray, cfg: Config) -> np.ndarray | None:

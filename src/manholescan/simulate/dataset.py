@@ -197,21 +197,34 @@ def simulate_dataset(out_dir: str | Path, n: int, seed: int, *,
     for i in range(total):
         kind = kinds[i % len(kinds)] if kinds is not None else kind_of_scene(i, seed, mix)
         scene, cam, points, depth = simulate_scene(i, seed, kind=kind, camera=camera)
-        name = scene.name
-        write_ply(out / f"{name}.ply", points, coordinate_dtype="f4")
-        depth_file = ""
-        if depth_png_every and i % int(depth_png_every) == 0:
-            depth_file = f"{name}_depth.png"
-            write_depth_png(out / depth_file, depth)
-            write_intrinsics(out / f"{name}_intrinsics.json", cam)
-        truth = scene.truth(cam)
-        truth["file"] = f"{name}.ply"
-        truth["depth_file"] = depth_file
-        rows.append([_csv_value(truth[c]) for c in TRUTH_COLUMNS])
+        with_depth = bool(depth_png_every) and i % int(depth_png_every) == 0
+        rows.append(write_scene_files(out, scene, cam, points, depth if with_depth else None))
         if progress is not None:
             progress(i + 1, total)
-    with open(out / "truth.csv", "w", newline="", encoding="utf-8") as fh:
+    write_truth_csv(out / "truth.csv", rows)
+    return out
+
+
+def write_scene_files(out: Path, scene: Scene, camera: Camera, points: np.ndarray,
+                      depth: np.ndarray | None) -> list[str]:
+    """Write one scene's PLY (and, given ``depth``, its depth PNG and intrinsics) into ``out``; its truth.csv row."""
+    name = scene.name
+    write_ply(out / f"{name}.ply", points, coordinate_dtype="f4")
+    depth_file = ""
+    if depth is not None:
+        depth_file = f"{name}_depth.png"
+        write_depth_png(out / depth_file, depth)
+        write_intrinsics(out / f"{name}_intrinsics.json", camera)
+    truth = scene.truth(camera)
+    truth["file"] = f"{name}.ply"
+    truth["depth_file"] = depth_file
+    return [_csv_value(truth[c]) for c in TRUTH_COLUMNS]
+
+
+def write_truth_csv(path: Path, rows: Sequence[Sequence[str]]) -> Path:
+    """truth.csv: ``TRUTH_COLUMNS`` and the rows of ``write_scene_files``."""
+    with open(path, "w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(TRUTH_COLUMNS)
         writer.writerows(rows)
-    return out
+    return path
