@@ -267,6 +267,38 @@ def test_noise_that_does_not_average_out_raises_the_thresholds():
     assert run_robust(cloud(x, y, z), fixed, z_up=True).anomaly_type != "manhole_cover"
 
 
+def test_a_lid_under_the_noise_scaled_threshold_is_found_against_the_cells_own_noise():
+    """Slow unevenness (4 mm over 15 cm) raises the border noise, not the cells' own: a 1.1 cm square lid is still a cover."""
+    x, y, z = correlated_road(0.004, 0.15, seed=0)
+    z = z + np.random.default_rng(100).normal(0, 0.001, z.shape)
+    lid = (np.abs(x - 0.03) <= 0.3) & (np.abs(y + 0.02) <= 0.3)
+    z[lid] = 0.011 + np.random.default_rng(200).normal(0, 0.001, lid.sum())
+    result = run_robust(cloud(x, y, z), CFG, z_up=True)
+    others = [o for o in result.objects if o.type == "other"]
+    # the border noise puts the off-road threshold above the lid (old code: `none`, the lid in pieces)
+    assert others and all(CFG.robust_noise_sigmas * o.noise_m > 0.011 for o in others)
+    cover = [o for o in result.objects if o.type == "manhole_cover"]
+    assert cover and cover[0].shape == "square", [(o.type, o.shape, o.height_m) for o in result.objects]
+    assert abs(cover[0].side_m - 0.6) / 0.6 < 0.02
+    assert abs(cover[0].height_m - 0.011) < 0.003  # the road ring's own unevenness is +-4 mm
+    assert result.anomaly_type == "manhole_cover" and result.status == "normal"
+
+
+def test_cell_scatter_leaves_out_the_slow_shape_of_the_surface():
+    from manholescan.segment.grid import cell_scatter
+
+    rng = np.random.default_rng(3)
+    i, j = np.meshgrid(np.arange(120), np.arange(100), indexing="ij")
+    noise = rng.normal(0, 0.001, i.shape)
+    wave = 0.006 * np.sin(2 * np.pi * i / 150.0) + 0.004 * np.cos(2 * np.pi * j / 110.0)  # metre waves, 1 cm cells
+    valid = rng.random(i.shape) > 0.1
+    everywhere = np.ones_like(valid)
+    assert cell_scatter(noise + wave, valid, everywhere) == pytest.approx(0.001, rel=0.1)
+    assert cell_scatter(noise, valid, everywhere) == pytest.approx(0.001, rel=0.1)
+    assert np.std(noise + wave) > 0.004  # what one plane's residuals would give
+    assert cell_scatter(noise, valid, np.zeros_like(valid)) == 0.0
+
+
 def test_a_small_lid_of_440_mm_is_a_cover():
     x, y, z = road(noise=0.001, seed=2)
     inside = np.hypot(x, y) <= 0.22

@@ -23,7 +23,7 @@ from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.planes import LocalPlane, fit_height_plane
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
 from ..segment.cells import EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, seen_near
-from ..segment.grid import (HeightGrid, cell_std, deep_point_cells, fill_holes, height_grid, local_noise,
+from ..segment.grid import (HeightGrid, cell_scatter, cell_std, deep_point_cells, fill_holes, height_grid, local_noise,
                             without_points)
 from ..segment.plane import require_road
 from .result import FoundObject, MethodResult, Stopwatch
@@ -418,7 +418,56 @@ def road_plane(sample: np.ndarray, cfg: Config, rng: np.random.Generator):
     return first, inliers
 
 
-def border_road(grid: HeightGrid, height: np.ndarray, cfg: Config,
+def off_road_regions(grid: HeightGrid, height: np.ndarray, threshold: float,
+                     cfg: Config) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int]]:
+    """Cells off the road (beyond ``threshold``), those with an off-road neighbour, their labels and the largest labels.
+
+    Lone cells go (an outlier cell); thin lines stay (a lid's gap ring is one cell wide). At most six
+    regions of the object area or more, largest first.
+    """
+    off_road = grid.valid & (np.abs(height) > threshold)
+    neighbours = ndimage.convolve(off_road.astype(np.uint8), EIGHT.astype(np.uint8), mode="constant") - 1
+    candidates = off_road & (neighbours >= 1)
+    labels, n = ndimage.label(ndimage.binary_closing(candidates, EIGHT), EIGHT)
+    min_cells = cfg.robust_min_object_area_m2 / grid.cell_m**2
+    sizes = ndimage.sum_labels(np.ones_like(labels), labels, index=np.arange(1, n + 1)) if n else np.zeros(0)
+    order = [int(i) + 1 for i in np.argsort(-sizes) if sizes[i] >= min_cells][:6]
+    return off_road, candidates, labels, order
+
+
+def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: float, cfg: Config,
+                           points: PointHeights | None) -> Region | None:
+    """A lid lower than the noise-scaled threshold, found at a lower ``threshold``: only a region that measures as a cover counts.
+
+    The border band's noise holds the road's undulation and slow depth errors as well as the cells'
+    own noise; that margin keeps the blobs they make out of the decision. A lid is told from a blob by
+    its outline, size and plane, so it is sought over the cells beyond the cells' own noise
+    (``cell_scatter``), and only a cover is kept.
+    """
+    _, _, labels, order = off_road_regions(grid, height, threshold, cfg)
+    big = np.isin(labels, order)
+    # a region whose hull is under a quarter of the smallest lid cannot be one (a lid cut by the view, or
+    # the arc of a near-flush lid's gap, spans more); the noise's blobs are smaller
+    min_cells = 0.25 * np.pi * cfg.robust_cover_radius_min_m**2 / grid.cell_m**2
+    for lab in order:
+        comp = labels == lab
+        if hull_cell_count(comp) < min_cells:
+            continue
+        region = _measure_region(grid, height, comp, big & ~comp, cfg, points)
+        if region is not None and region.obj.type == "manhole_cover":
+            return region
+    return None
+
+
+def border_band(grid: HeightGrid) -> np.ndarray:
+    """The seen cells within 8 cm of the edge of the view (all seen cells when that is under 50)."""
+    seen = fill_holes(grid.valid)
+    inside = ndimage.distance_transform_edt(np.pad(seen, 1))[1:-1, 1:-1] * grid.cell_m
+    band = grid.valid & (inside <= 0.08)
+    return band if np.count_nonzero(band) >= 50 else grid.valid
+
+
+def border_road(grid: HeightGrid, height: np.ndarray, band: np.ndarray, cfg: Config,
                 rng: np.random.Generator) -> tuple[LocalPlane | None, float]:
     """The road plane of the height map, fit on the band of cells along the edge of the view, and the noise of its cells.
 
@@ -429,12 +478,7 @@ def border_road(grid: HeightGrid, height: np.ndarray, cfg: Config,
     every band cell's residual: the scatter of a road cell mean, whatever makes it (depth noise that does
     or does not average out in a cell, roughness, undulation), with up to half the band on an object.
     """
-    seen = fill_holes(grid.valid)
-    inside = ndimage.distance_transform_edt(np.pad(seen, 1))[1:-1, 1:-1] * grid.cell_m
-    band = grid.valid & (inside <= 0.08)
     ij = np.argwhere(band)
-    if len(ij) < 50:
-        ij = np.argwhere(grid.valid)
     if len(ij) < 3:
         return None, 0.0
     xyz = np.c_[grid.centres(ij), height[tuple(ij.T)]]
@@ -488,20 +532,16 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
     counts["cells"] = int(grid.valid.sum())
     with watch.stage("regions"):
         height = grid.mean.copy()
-        global_road, noise = border_road(grid, height, cfg, rng)
+        band = border_band(grid)
+        global_road, noise = border_road(grid, height, band, cfg, rng)
         if global_road is not None:
             height[grid.valid] -= global_road.at(grid.centres(np.argwhere(grid.valid)))
+        # the band's noise less the road's slow shape: a cell about its neighbours
+        scatter = cell_scatter(height, grid.valid, band)
         # off the road: beyond the fixed threshold, and beyond the noise of a road cell (a far or noisier
         # sensor whose noise does not average out in a cell would otherwise fill the map with regions)
         threshold = max(cfg.robust_object_threshold_m, cfg.robust_noise_sigmas * noise)
-        off_road = grid.valid & (np.abs(height) > threshold)
-        # lone cells go (an outlier cell); thin lines stay (a lid's gap ring is one cell wide)
-        neighbours = ndimage.convolve(off_road.astype(np.uint8), EIGHT.astype(np.uint8), mode="constant") - 1
-        candidates = off_road & (neighbours >= 1)
-        labels, n = ndimage.label(ndimage.binary_closing(candidates, EIGHT), EIGHT)
-        min_cells = cfg.robust_min_object_area_m2 / grid.cell_m**2
-        sizes = ndimage.sum_labels(np.ones_like(labels), labels, index=np.arange(1, n + 1)) if n else np.zeros(0)
-        order = [i + 1 for i in np.argsort(-sizes) if sizes[i] >= min_cells][:6]
+        off_road, candidates, labels, order = off_road_regions(grid, height, threshold, cfg)
         big = np.isin(labels, order)
     counts["regions"] = len(order)
     # a sensor-frame cloud has the camera at its origin: in the plane frame that is the translation
@@ -514,6 +554,12 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             if region is not None:
                 regions.append(region)
         regions = _merge_split_lids(grid, height, regions, big, cfg, points)
+        # a lid under the threshold that the noise sets: sought against its cell-to-cell part alone
+        low_threshold = max(cfg.robust_object_threshold_m, cfg.robust_noise_sigmas * scatter)
+        if not any(r.obj.type == "manhole_cover" for r in regions) and low_threshold < threshold:
+            low = _cover_under_the_noise(grid, height, low_threshold, cfg, points)
+            if low is not None:
+                regions = [r for r in regions if not (r.cells & low.cells).any()] + [low]
         if not any(r.obj.type == "manhole_cover" for r in regions):
             flush = _cover_from_gap_walls(grid, height, h, near, big, cfg, points)
             if flush is not None:

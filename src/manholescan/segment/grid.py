@@ -140,6 +140,25 @@ def local_noise(std: np.ndarray, *, block: int = 4) -> np.ndarray:
     return np.repeat(np.repeat(median, block, axis=0), block, axis=1)[:nx, :ny]
 
 
+def cell_scatter(values: np.ndarray, valid: np.ndarray, member: np.ndarray, *, window: int = 5) -> float:
+    """Robust sigma of the member cells' values about the mean of their ``window`` x ``window`` neighbourhood (valid cells).
+
+    The scatter of one cell mean against the cells beside it: the depth noise a cell keeps, without the
+    surface's slow shape (a road's undulation of metre wavelengths, a slope) that a single plane leaves
+    in its residuals. Scaled by 1 / sqrt(1 - 1 / window^2), so that independent cells give their own
+    sigma; 0.0 without a member cell that has half its neighbourhood valid.
+    """
+    weight = valid.astype(np.float64)
+    total = ndimage.uniform_filter(np.where(valid, values, 0.0), window, mode="constant")
+    share = ndimage.uniform_filter(weight, window, mode="constant")
+    use = member & valid & (share > 0.5)
+    if not use.any():
+        return 0.0
+    deviation = values[use] - total[use] / share[use]
+    mad = float(np.median(np.abs(deviation - np.median(deviation))))
+    return 1.4826 * mad / float(np.sqrt(1.0 - 1.0 / window**2))
+
+
 def deep_point_cells(grid: HeightGrid, height: np.ndarray, member: np.ndarray, limit: np.ndarray,
                      std: np.ndarray, *, min_points: int = 2) -> np.ndarray:
     """Cells holding at least ``min_points`` member points more than ``limit`` (per cell, metres) below their cell's mean.
