@@ -647,6 +647,11 @@ def main(argv: list[str] | None = None) -> int:
     if "paper" in runs:
         out += [f"### Cover geometry of `--method paper` (every {_nth(args.paper_every)} scene)", "",
                 *geometry_table(runs["paper"], sub), ""]
+    from manholescan.benchmark import seen_reference_markdown, seen_references
+
+    seen = seen_references(truth, lambda i, row: scene_setup(i, args.seed)[2:0:-1])
+    out += ["### Cover heights against the reference in view, `--method robust`", "",
+            *seen_reference_markdown(runs["robust"].evaluation, seen), ""]
     out += [
         "### Failure cases of `--method robust`",
         "",

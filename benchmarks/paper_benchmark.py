@@ -18,7 +18,8 @@ from pathlib import Path
 
 from manholescan import Config, __version__
 from manholescan.benchmark import (BENCHMARK_SCENES, BENCHMARK_SEED, BenchmarkRun, circle_errors,
-                                   ensure_dataset, geometry_markdown, run_on_dataset)
+                                   ensure_dataset, geometry_markdown, run_on_dataset, seen_reference_markdown,
+                                   seen_references)
 from manholescan.evaluate import compare_markdown, evaluate, load_csv, write_report
 from manholescan.evaluate.tables import markdown_report
 
@@ -71,6 +72,9 @@ def main(argv: list[str] | None = None) -> int:
             runs[method] = run_on_dataset(truth, args.work / method, Config(method=method), workers=args.workers)
         print(f"{method}: {time.perf_counter() - start:.0f} s", file=sys.stderr)
 
+    from manholescan.simulate.dataset import dataset_scene
+
+    seen = seen_references(truth, lambda i, row: dataset_scene(i, BENCHMARK_SEED, kind=row["kind"])[:2])
     reused = [m for m in args.methods if args.reuse and m not in ran]
     reuse_note = " --reuse" if args.reuse else ""
     out = [
@@ -101,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
         out += [f"## `--method {method}`", "", markdown_report(run.evaluation, title=f"--method {method}",
                                                                  paper_reference=False), "",
                 f"### Cover geometry of `--method {method}`", "", *geometry_lines(run, truth), "",
+                f"### Cover heights against the reference in view, `--method {method}`", "",
+                *seen_reference_markdown(run.evaluation, seen), "",
                 f"### Failure cases of `--method {method}`", "", *failure_lines(run), ""]
         diagnosis = HERE / f"{method}_failures.md"  # why each one fails, written by hand from its elevation map
         if diagnosis.exists():

@@ -104,3 +104,61 @@ def geometry_markdown(errors: dict[str, tuple[float, float]], *, listed: int = 2
         "Outside a target (centre error, signed diameter error): "
         + (", ".join(misses[:listed]) + more if misses else "none") + ".",
     ]
+
+
+def seen_references(truth_csv: Path, build) -> dict[str, tuple[float, float]]:
+    """Scan file name -> (share of the truth's reference ring in view, true height in cm against that seen part).
+
+    Covers of 1 cm and more. ``build(index, row)`` gives the (scene, camera) of truth row ``index`` (the
+    data set's own generator); the height is nan where under 3 % of the ring is seen (``Scene.seen_reference``).
+    """
+    out = {}
+    for index, row in enumerate(load_csv(truth_csv)):
+        if row["anomaly_type"] not in ("manhole_cover", "square_cover") or float(row["true_height_cm"]) < 1.0:
+            continue
+        scene, camera = build(index, row)
+        share, height_m = scene.seen_reference(camera)
+        out[row["file"]] = (share, 100.0 * height_m)
+    return out
+
+
+def seen_reference_markdown(evaluation: Evaluation, seen: dict[str, tuple[float, float]], *,
+                            limit: float = 8.0) -> list[str]:
+    """Cover height errors against the truth and against the part of its reference ring in view; the covers over ``limit`` %."""
+    import math
+
+    import numpy as np
+
+    rows = []
+    for s in evaluation.scores:
+        if s.rel_error_pct is None or Path(s.file).name not in seen:
+            continue
+        share, seen_cm = seen[Path(s.file).name]
+        seen_pct = 100.0 * abs(s.height_cm - seen_cm) / seen_cm if math.isfinite(seen_cm) else math.nan
+        rows.append((Path(s.file).stem, share, s.rel_error_pct, seen_pct))
+    if not rows:
+        return ["no cover of 1 cm or more was measured"]
+    share = np.array([r[1] for r in rows])
+    truth_err = np.array([r[2] for r in rows])
+    seen_err = np.array([r[3] for r in rows])
+    finite = np.isfinite(seen_err)
+    over = [f"{name} ({100 * sh:.0f} % of the ring seen: {te:.1f} % / "
+            + ("under 3 % seen" if not math.isfinite(se) else f"{se:.1f} %") + ")"
+            for name, sh, te, se in rows if te > limit]
+    return [
+        f"The truth's height is measured from a ring of road 5-30 cm beyond the frame (docs/simulator.md); of "
+        f"the {len(rows)} covers of 1 cm and more measured here, {(share < 0.5).sum()} have under half of that "
+        f"ring in the image (median share {np.median(share):.0%}). On an undulating road the unseen part is "
+        "not in the cloud, so the height is also scored against the plane of the part of the ring the camera "
+        "sees (`Scene.seen_reference`: the same definition over the ring points in the image and not hidden).",
+        "",
+        "| reference | covers | median error | max error | within 8 % |",
+        "|---|---:|---:|---:|---:|",
+        f"| the truth's ring (the score above) | {len(rows)} | {np.median(truth_err):.1f} % | {truth_err.max():.1f} % | "
+        f"{(truth_err <= limit).mean():.0%} |",
+        f"| its part in view | {int(finite.sum())} | {np.median(seen_err[finite]):.1f} % | "
+        f"{seen_err[finite].max():.1f} % | {(seen_err[finite] <= limit).mean():.0%} |",
+        "",
+        f"Over {limit:.0f} % against the truth (share of its ring seen: error against the truth / against the "
+        "part in view): " + (", ".join(over) if over else "none") + ".",
+    ]

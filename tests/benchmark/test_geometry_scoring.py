@@ -29,3 +29,19 @@ def test_circle_errors_and_the_covers_outside_a_target(tmp_path):
     lines = geometry_markdown(errors)
     assert "50% within 10 mm" in lines[2] and "50% within 1 %" in lines[3]
     assert lines[-1] == "Outside a target (centre error, signed diameter error): b (20.0 mm, -1.80 %)."
+
+
+def test_heights_against_the_reference_in_view():
+    from manholescan.benchmark import seen_reference_markdown
+    from manholescan.evaluate import evaluate
+
+    truth = [{"file": f"{n}.ply", "anomaly_type": "manhole_cover", "true_height_cm": h}
+             for n, h in (("a", "2.0"), ("b", "1.0"), ("c", "4.0"))]
+    results = [{"file": f"/data/{n}.ply", "status": "normal", "anomaly_type": "manhole_cover", "height_cm": h}
+               for n, h in (("a", "2.02"), ("b", "0.9"), ("c", "4.0"))]
+    seen = {"a.ply": (1.0, 2.0), "b.ply": (0.2, 0.92), "c.ply": (0.02, float("nan"))}
+    lines = seen_reference_markdown(evaluate(truth, results), seen)
+    assert "2 have under half of that ring" in lines[0]
+    assert lines[4] == "| the truth's ring (the score above) | 3 | 1.0 % | 10.0 % | 67% |"
+    assert lines[5] == "| its part in view | 2 | 1.6 % | 2.2 % | 100% |"  # c's ring is under 3 % seen
+    assert lines[-1].endswith(": b (20 % of the ring seen: 10.0 % / 2.2 %).")

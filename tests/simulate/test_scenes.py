@@ -306,3 +306,21 @@ def test_make_scene_rejects_unknown_kinds_and_overrides():
         make_scene("road", rng(), offset_m=0.01)
     with pytest.raises(TypeError):
         make_scene("box", rng(), gap_width_m=0.01)
+
+
+def test_seen_reference_is_the_truth_in_full_view_and_differs_where_the_ring_is_cut():
+    from dataclasses import replace
+
+    high = Camera(height_m=2.2, pitch_deg=90.0)
+    flat = make_scene("cover", rng(71), camera=high, offset_m=-0.02, undulation_amplitude_m=0.0)
+    share, height = flat.seen_reference(high)
+    assert share > 0.9  # the ring reaches 30 cm beyond the frame: a high camera sees (nearly) all of it
+    assert height == pytest.approx(flat.true_height_m(), abs=1e-9)
+    low = Camera(height_m=0.7, pitch_deg=90.0)
+    wavy = make_scene("cover", rng(71), camera=low, offset_m=-0.02, undulation_amplitude_m=0.005)
+    share, height = wavy.seen_reference(low)
+    assert 0.03 < share < 0.7
+    assert abs(height - wavy.true_height_m()) > 1e-5  # the seen part of a wavy ring has its own plane
+    flat_low = replace(wavy, undulation=())
+    assert flat_low.seen_reference(low)[1] == pytest.approx(flat_low.true_height_m(), abs=1e-9)
+    assert all(math.isnan(v) for v in make_scene("box", rng(72)).seen_reference())

@@ -158,13 +158,19 @@ def kind_of_scene(index: int, seed: int, mix: Mapping[str, float] | None = None)
     return kinds[min(int(np.searchsorted(cum, u, side="right")), len(kinds) - 1)]
 
 
-def simulate_scene(index: int, seed: int, *, kind: str, camera: Camera | None = None
-                   ) -> tuple[Scene, Camera, np.ndarray, np.ndarray]:
-    """Scene ``index`` of a data set of ``seed``: (scene, camera, points, depth)."""
+def dataset_scene(index: int, seed: int, *, kind: str, camera: Camera | None = None
+                  ) -> tuple[Scene, Camera, np.random.Generator]:
+    """Scene ``index`` of a data set of ``seed``, not rendered: (scene, camera, the generator that renders it)."""
     s = scene_seed(seed, index)
     rng = np.random.default_rng(s)
     cam = jittered_camera(rng) if camera is None else camera
-    scene = make_scene(kind, rng, camera=cam, seed=s, name=f"scene_{index:04d}")
+    return make_scene(kind, rng, camera=cam, seed=s, name=f"scene_{index:04d}"), cam, rng
+
+
+def simulate_scene(index: int, seed: int, *, kind: str, camera: Camera | None = None
+                   ) -> tuple[Scene, Camera, np.ndarray, np.ndarray]:
+    """Scene ``index`` of a data set of ``seed``: (scene, camera, points, depth)."""
+    scene, cam, rng = dataset_scene(index, seed, kind=kind, camera=camera)
     points, depth = simulate_points(scene, cam, rng)
     return scene, cam, points, depth
 

@@ -193,28 +193,37 @@ class Cover:
                          self.footprint(), "lid"))
         return out
 
-    def reference_plane(self, scene: Scene) -> tuple[float, float, float]:
-        """(a0, ax, ay) of the road around the cover: the least-squares plane of the noise-free road
-        surface (plane + undulation, no roughness) over a ring 5-30 cm outside the frame.
-
-        This is the reference a straightedge laid across the cover on the surrounding road gives,
-        and the local road plane the truth is measured from; on a flat road it is the road plane.
-        """
+    def reference_ring(self, scene: Scene) -> np.ndarray:
+        """(864, 3) points of the noise-free road surface (plane + undulation, no roughness) on a ring
+        5-30 cm outside the frame: 12 radii x 72 angles."""
         r0 = self.footprint(self.gap_width_m + self.frame_width_m).bound_radius
         radii = np.linspace(r0 + 0.05, r0 + 0.30, 12)
         angles = np.linspace(0.0, 2 * np.pi, 72, endpoint=False)
         rr, aa = np.meshgrid(radii, angles)
         x = self.centre_xy[0] + (rr * np.cos(aa)).ravel()
         y = self.centre_xy[1] + (rr * np.sin(aa)).ravel()
-        z = scene.road_plane(x, y) + scene.undulation_height(x, y)
-        coef, *_ = np.linalg.lstsq(np.c_[np.ones_like(x), x, y], z, rcond=None)
+        return np.column_stack([x, y, scene.road_plane(x, y) + scene.undulation_height(x, y)])
+
+    def reference_plane(self, scene: Scene, seen: np.ndarray | None = None) -> tuple[float, float, float]:
+        """(a0, ax, ay) of the road around the cover: the least-squares plane of ``reference_ring``
+        (only its ``seen`` points, a mask, when given).
+
+        This is the reference a straightedge laid across the cover on the surrounding road gives,
+        and the local road plane the truth is measured from; on a flat road it is the road plane.
+        """
+        ring = self.reference_ring(scene)
+        if seen is not None:
+            ring = ring[np.asarray(seen, dtype=bool)]
+        coef, *_ = np.linalg.lstsq(np.c_[np.ones(len(ring)), ring[:, :2]], ring[:, 2], rcond=None)
         return float(coef[0]), float(coef[1]), float(coef[2])
 
-    def true_offsets(self, scene: Scene) -> tuple[float, float]:
-        """Lowest and highest height of the lid's mean surface above the road around it, over the lid."""
+    def true_offsets(self, scene: Scene, reference: tuple[float, float, float] | None = None
+                     ) -> tuple[float, float]:
+        """Lowest and highest height of the lid's mean surface above the road around it (``reference``,
+        default ``reference_plane``), over the lid."""
         cx, cy = self.centre_xy
         z0, sx, sy = scene.local_road(self.centre_xy)
-        r0, rx, ry = self.reference_plane(scene)
+        r0, rx, ry = self.reference_plane(scene) if reference is None else reference
         a = math.radians(self.tilt_azimuth_deg)
         k = math.tan(math.radians(self.tilt_deg))
         # lid mean surface minus the reference: a plane, centre value c and slope (gx, gy)
@@ -235,8 +244,8 @@ class Cover:
         gx, gy = sx + k * math.cos(a) - rx, sy + k * math.sin(a) - ry
         return float(math.degrees(math.atan(math.hypot(gx, gy))))
 
-    def true_height_m(self, scene: Scene) -> float:
-        lo, hi = self.true_offsets(scene)
+    def true_height_m(self, scene: Scene, reference: tuple[float, float, float] | None = None) -> float:
+        lo, hi = self.true_offsets(scene, reference)
         return max(0.0, hi) + max(0.0, -lo)
 
     def top_points(self, scene: Scene, *, area: bool = False) -> np.ndarray:
@@ -669,6 +678,28 @@ class Scene:
         if isinstance(self.obj, SpeedBump):
             return math.nan
         return float(1.0 - _in_image(self.obj.top_points(self, area=True), camera).mean())
+
+    def seen_reference(self, camera: Camera | None = None) -> tuple[float, float]:
+        """For a cover: (share of its reference ring the camera sees, the true height in metres against
+        the plane of that seen part alone); (nan, nan) for another object or when under 3 % is seen.
+
+        A ring point is seen when it projects inside the image and the ray to it hits nothing else
+        first (within 5 mm). Where much of the ring is out of view on an undulating road, no method can
+        read the truth's reference from the cloud; this is the height against what the camera saw.
+        """
+        camera = self.camera if camera is None else camera
+        if not isinstance(self.obj, Cover):
+            return math.nan, math.nan
+        ring = self.obj.reference_ring(self)
+        origin = np.asarray(camera.centre_world, dtype=np.float64)
+        rays = ring - origin
+        with np.errstate(invalid="ignore"):
+            unblocked = np.abs(self.intersect(origin, rays) - 1.0) * np.linalg.norm(rays, axis=1) < 0.005
+        seen = _in_image(ring, camera) & unblocked
+        share = float(seen.mean())
+        if share < 0.03:
+            return share, math.nan
+        return share, float(self.obj.true_height_m(self, self.obj.reference_plane(self, seen)))
 
     def truth(self, camera: Camera | None = None) -> dict[str, Any]:
         """Ground truth of the scene as seen by ``camera`` (default: ``self.camera``).
