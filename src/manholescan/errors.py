@@ -12,6 +12,7 @@ class InputError(ManholescanError):
 
     def __init__(self, message: str, *, path: object | None = None) -> None:
         self.path = None if path is None else str(path)
+        self.message = message
         super().__init__(f"{self.path}: {message}" if self.path else message)
 
 

@@ -10,7 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from .config import Config
+from .errors import InputError
 from .io import Cloud, read_cloud
+from .io.readers import units_hint
 from .methods import run_method
 from .methods.result import FoundObject, MethodResult
 from .report.model import DetectedObject, Inspection, ProcessedCloud, Report
@@ -117,6 +119,12 @@ def inspect(
     start = time.perf_counter()
     cloud = read_cloud(path, units=units, intrinsics=intrinsics)
     read_ms = (time.perf_counter() - start) * 1000.0
-    inspection = inspect_cloud(cloud, config)
+    try:
+        inspection = inspect_cloud(cloud, config)
+    except InputError as error:  # a cloud in the wrong units fails here: say so in the same line
+        hint = units_hint(cloud.points)
+        if hint is None or cloud.format in ("las", "laz"):
+            raise
+        raise InputError(f"{error.message}; {hint}", path=error.path or path) from error
     inspection.report.timings_ms = {"read": round(read_ms, 3), **inspection.report.timings_ms}
     return inspection

@@ -321,3 +321,16 @@ def test_output_piped_into_head_stops_quietly(monkeypatch: pytest.MonkeyPatch, c
     code = cli.main(["inspect", str(tmp_path / "any.ply")])
     assert code == 141
     assert capsys.readouterr().err == ""
+
+
+def test_a_cloud_in_millimetres_read_as_metres_says_which_units_to_give(
+        capsys: pytest.CaptureFixture[str], good_ply: Path, tmp_path: Path) -> None:
+    from manholescan.io import read_cloud
+
+    mm = write_ply(tmp_path / "mm.ply", read_cloud(good_ply).points * 1000.0)
+    code, out, err = _run(capsys, str(mm), "--out", str(tmp_path / "out"))
+    assert code == EXIT_INPUT and out == ""
+    line = _one_clear_line(err)
+    assert "mm.ply" in line and "no road plane" in line and "--units mm" in line
+    code, out, err = _run(capsys, str(mm), "--units", "mm", "--out", str(tmp_path / "ok"))
+    assert code == 0 and "--units" not in out + err  # read in millimetres it spans a metre: no note

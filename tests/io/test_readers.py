@@ -419,3 +419,17 @@ def test_missing_explicit_intrinsics_file(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="intrinsics file not found") as info:
         read_cloud(png, intrinsics=tmp_path / "nope.json")
     _assert_named(info, tmp_path / "nope.json")
+
+
+def test_units_hint_only_for_a_cloud_wider_than_a_depth_camera_sees():
+    from manholescan.io.readers import units_hint
+
+    rng = np.random.default_rng(4)
+    metres = rng.uniform(-0.8, 0.8, (5000, 3)) + [0.0, 0.0, 1.2]
+    assert units_hint(metres) is None
+    assert units_hint(metres + [512_000.0, 5_400_000.0, 300.0]) is None  # UTM offsets: the spread counts
+    assert "--units mm" in units_hint(metres * 1000.0)
+    stray = metres.copy()
+    stray[:10] *= 1000.0  # a few stray points are not the cloud's scale
+    assert units_hint(stray) is None
+    assert units_hint(np.zeros((0, 3))) is None

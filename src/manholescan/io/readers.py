@@ -94,10 +94,30 @@ def _short(exc: BaseException, limit: int = 200) -> str:
     return line if len(line) <= limit else line[: limit - 3] + "..."
 
 
+def units_hint(points: np.ndarray) -> str | None:
+    """A note when a cloud, read as metres, spans more than a depth camera sees (over 50 m): likely millimetres or centimetres.
+
+    The spread is the largest 1st-99th percentile range of the coordinates (of at most 20,000 rows), so a
+    few stray points do not count.
+    """
+    pts = np.asarray(points)
+    if len(pts) == 0:
+        return None
+    sample = pts[:: max(1, len(pts) // 20_000)]
+    spread = float(np.max(np.percentile(sample, 99, axis=0) - np.percentile(sample, 1, axis=0)))
+    if spread <= 50.0:
+        return None
+    return (f"the cloud spans {spread:,.0f} m, more than a depth camera sees (0.3-10 m): if its coordinates "
+            "are in millimetres or centimetres, give --units mm or --units cm")
+
+
 def _finish(coords: np.ndarray, path: Path, fmt: str, *, z_up: bool,
             origin_hint: np.ndarray | None) -> Cloud:
     """Drop non-finite rows, recentre large coordinates, and wrap the result in a Cloud."""
     coords, notes = _drop_non_finite(np.asarray(coords, dtype=np.float64), path)
+    hint = None if fmt in ("las", "laz") else units_hint(coords)  # LAS files state their scale
+    if hint:
+        notes.append(hint)
     origin = _origin(coords, origin_hint, path)
     recentred = bool(origin.any())
     points = coords - origin if recentred else coords
