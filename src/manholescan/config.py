@@ -84,6 +84,8 @@ class Config:
     robust_noise_sigmas: float = 3.0
     robust_cover_radius_min_m: float = 0.20
     robust_other_sigmas: float = 5.0
+    robust_kerb_min_m: float = 0.06
+    robust_kerb_max_m: float = 0.30
     square_side_min_m: float = 0.45
     square_side_max_m: float = 0.85
 
@@ -140,7 +142,7 @@ def _check(cfg: Config) -> Config:
         "robust_min_points_per_cell",
         "robust_max_height_m", "robust_object_threshold_m", "robust_min_object_area_m2", "robust_ring_outer_m",
         "robust_lid_tolerance_m", "robust_circle_max_rms_fraction", "square_side_max_m", "robust_rim_top_m",
-        "robust_gap_sigmas", "robust_noise_sigmas", "robust_other_sigmas",
+        "robust_gap_sigmas", "robust_noise_sigmas", "robust_other_sigmas", "robust_kerb_min_m", "robust_kerb_max_m",
     ]
     for name in positive:
         if getattr(cfg, name) <= 0:
@@ -163,6 +165,9 @@ def _check(cfg: Config) -> Config:
     if not 0 <= cfg.robust_cover_radius_min_m < cfg.cover_radius_max_m:
         raise ConfigError("robust_cover_radius_min_m must be at least 0 and below cover_radius_max_m, got "
                           f"{cfg.robust_cover_radius_min_m} and {cfg.cover_radius_max_m}")
+    if not cfg.robust_kerb_min_m < cfg.robust_kerb_max_m:
+        raise ConfigError("robust_kerb_min_m must be below robust_kerb_max_m, got "
+                          f"{cfg.robust_kerb_min_m} and {cfg.robust_kerb_max_m}")
     if not 0 <= cfg.cover_radius_min_m < cfg.cover_radius_max_m:
         raise ConfigError("cover_radius_min_m must be at least 0 and below cover_radius_max_m, got "
                           f"{cfg.cover_radius_min_m} and {cfg.cover_radius_max_m}")

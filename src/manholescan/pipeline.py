@@ -94,7 +94,10 @@ def build_report(result: MethodResult, cloud: Cloud, cfg: Config, total_ms: floa
 
 
 def _outline(o: FoundObject) -> dict:
-    """The outline of a cover for the elevation map (plane frame)."""
+    """The outline of a cover, or the step line of a kerb, for the elevation map (plane frame)."""
+    if o.shape == "kerb":
+        return {"kind": "polygon", "centre": o.centre[:2], "vertices": o.polygon,
+                "label": f"kerb {_cm(o.height_m):.1f} cm (not counted)"}
     label = f"{(o.shape or 'cover')} cover {_cm(o.height_m):.2f} cm"
     if o.polygon is not None:
         return {"kind": "polygon", "centre": o.centre[:2], "vertices": o.polygon, "label": label}
@@ -107,7 +110,7 @@ def inspect_cloud(cloud: Cloud, config: Config | None = None, *, runner=None) ->
     start = time.perf_counter()
     result = (runner or run_method)(cloud.points, cfg, z_up=cloud.z_up)
     report = build_report(result, cloud, cfg, (time.perf_counter() - start) * 1000.0)
-    outlines = [_outline(o) for o in result.objects if o.type == "manhole_cover"]
+    outlines = [_outline(o) for o in result.objects if o.type == "manhole_cover" or o.shape == "kerb"]
     processed = ProcessedCloud(result.points, result.plane_xyz, result.label, outlines, cloud.origin)
     return Inspection(report, processed)
 

@@ -17,6 +17,7 @@ from scipy import ndimage
 from .. import labels as L
 from .._checks import check_points
 from ..config import Config
+from ..detect.kerb import kerb_step
 from ..detect.rim import (PointHeights, edge_midpoints, occluded_sectors, refine_circle_on_points,
                           rim_coverage_deg)
 from ..detect.shapes import CircleModel, RectangleModel
@@ -271,6 +272,15 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
                           and len(region_ij) * cell * cell < np.pi * cfg.robust_cover_radius_min_m**2),
     )
     return Region(filled, obj, lid)
+
+
+def _mark_kerb(grid: HeightGrid, height: np.ndarray, region: Region, cfg: Config) -> None:
+    """An other region that is a kerb (``detect.kerb.kerb_step``) gets shape ``kerb`` and its step line as polygon."""
+    step = kerb_step(grid, height, region.comp if region.comp is not None else region.cells,
+                     min_height_m=cfg.robust_kerb_min_m, max_height_m=cfg.robust_kerb_max_m)
+    if step is not None:
+        region.obj.shape = "kerb"
+        region.obj.polygon = step.ends
 
 
 def _rectangle_fill(grid: HeightGrid, rect: RectangleModel, lid: np.ndarray) -> float:
@@ -564,6 +574,9 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             flush = _cover_from_gap_walls(grid, height, h, near, big, cfg, points)
             if flush is not None:
                 regions = [r for r in regions if not (r.cells & flush.cells).any()] + [flush]
+        for region in regions:
+            if region.obj.type == "other":
+                _mark_kerb(grid, height, region, cfg)
     label_cells = np.full(grid.count.shape, L.ROAD_SURFACE, dtype=np.uint8)
     label_cells[off_road & ~candidates] = L.LOW_NOISE
     label_cells[candidates] = L.UNCLASSIFIED
@@ -594,13 +607,14 @@ def decide_robust(objects: list[FoundObject], cfg: Config) -> tuple[str, str, fl
     """A found cover decides (its height against 3 cm); otherwise the tallest other object above 3 cm.
 
     An other object decides only if it is not ``within_noise`` (see ``_measure_window``): on a far, noisy
-    road the cell means form blobs a few centimetres high that are noise.
+    road the cell means form blobs a few centimetres high that are noise; nor does a kerb (shape ``kerb``,
+    ``detect.kerb``): the step to the footway is not a road anomaly.
     """
     covers = [o for o in objects if o.type == "manhole_cover"]
     if covers:
         cover = max(covers, key=lambda o: len(o.index))
         return ("abnormal" if cover.height_m > cfg.abnormal_height_m else "normal"), "manhole_cover", cover.height_m
-    real = [o for o in objects if not o.within_noise]
+    real = [o for o in objects if not o.within_noise and o.shape != "kerb"]
     tallest = max(real, key=lambda o: o.height_m, default=None)
     if tallest is not None and tallest.height_m > cfg.abnormal_height_m:
         return "abnormal", "other", tallest.height_m

@@ -111,6 +111,8 @@ def summary_text(inspection: Inspection) -> str:
         noise = ""
         if obj.within_noise:
             noise = f" (within the noise of the road around it, sigma {obj.road_noise_cm * 10:.1f} mm: not counted)"
+        elif obj.shape == "kerb":
+            noise = " (a kerb: a straight step across the view to a level footway, not a road anomaly: not counted)"
         lines.append(f"  {obj.type}: {obj.height_cm:.2f} cm, centre ({where}) m{size}, {obj.points} points{noise}")
         if obj.mean_offset_cm is not None:
             flags = " (partly out of frame)" if obj.partial else ""
