@@ -420,3 +420,20 @@ def test_near_flush_lid_with_its_frame_at_lid_level_keeps_its_diameter(seed):
     result = run_robust(points, CFG)
     cover = next(o for o in result.objects if o.type == "manhole_cover")
     assert abs(cover.radius_m / scene.truth(camera)["radius_m"] - 1) < 0.01  # was 2.4-2.5 % large
+
+
+@pytest.mark.parametrize("sigma_m", [0.002, 0.007, 0.009])
+def test_rim_keeps_its_diameter_under_depth_noise_of_several_millimetres(sigma_m):
+    """Per-point noise of 7-9 mm (a far road, grazing incidence) ended rim sectors inside the lid: 2-3 % small."""
+    g = np.arange(-0.7, 0.7, 0.003)
+    x, y = (v.ravel() for v in np.meshgrid(g, g))
+    z = np.random.default_rng(11).normal(0, sigma_m, x.size)
+    r = np.hypot(x - 0.02, y + 0.01)
+    z[r <= 0.30] -= 0.02  # a lid sunk 2 cm in a 1 cm gap 5 cm deep
+    z[(r > 0.30) & (r <= 0.31)] -= 0.05
+    result = run_robust(cloud(x, y, z), CFG, z_up=True)
+    circle = [o for o in result.objects if o.type == "manhole_cover" and o.shape == "circle"]
+    assert circle, [(o.type, o.shape) for o in result.objects]
+    assert abs(circle[0].radius_m - 0.30) / 0.30 < 0.005  # old code: -1.9 % at 7 mm, -2.8 % at 9 mm
+    centre = result.rotation @ np.array([0.02, -0.01, -0.02]) + result.translation  # in the plane frame
+    np.testing.assert_allclose(circle[0].centre[:2], centre[:2], atol=0.003)

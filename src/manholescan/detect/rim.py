@@ -68,11 +68,13 @@ class PointHeights:
 def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, circle: CircleModel, *,
                             band_m: float = 0.02, tolerance_m: float = 0.01, top_m: float = 0.003,
                             stop_share: float = 0.25, bin_m: float = 0.002, sectors: int = 72,
-                            inner_bins: int = 5, skip: np.ndarray | None = None) -> CircleModel:
+                            inner_bins: int = 5, skip: np.ndarray | None = None,
+                            noise_sigmas: float = 3.0) -> CircleModel:
     """Sub-cell rim: per angular sector, how far the lid's top surface reaches; a circle through those edges.
 
     ``lid_height(xy)`` is the lid plane in the points' height frame. In each sector, of the points within
-    ``band_m`` of the cell-based circle, those within ``tolerance_m`` of the lid plane are the lid's.
+    ``band_m`` of the cell-based circle, those within ``tolerance_m`` of the lid plane, or within
+    ``noise_sigmas`` robust sigmas of the lid points more than 8 mm inside that circle if more, are the lid's.
     Going outwards in ``bin_m`` radial bins (a depth camera samples the lid every 2-4 mm), the lid has
     ended by the first bin where ``stop_share`` (a quarter) or more of the points, and at least two, are
     off it (the gap's floor and walls, the road step: a lone flying pixel does not end it); empty bins
@@ -98,7 +100,14 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     r = np.hypot(d[:, 0], d[:, 1])
     inside = np.abs(r - circle.radius_m) <= band_m
     near, near_xy, d, r = near[inside], near_xy[inside], d[inside], r[inside]
-    deviation = np.abs(points.over_road(near, near_xy) - lid_height(near_xy))
+    signed = points.over_road(near, near_xy) - lid_height(near_xy)
+    deviation = np.abs(signed)
+    # the lid's own points scatter by the depth noise: where that is several mm (far, grazing, a noisier
+    # sensor) a fixed 1 cm let noise end sectors inside the lid (7-9 mm noise: diameters 2-3 % small)
+    inside_points = signed[r < circle.radius_m - 0.008]
+    if noise_sigmas > 0 and len(inside_points) >= 30:
+        sigma = 1.4826 * float(np.median(np.abs(inside_points - np.median(inside_points))))
+        tolerance_m = max(tolerance_m, noise_sigmas * sigma)
     lid = deviation <= tolerance_m
     sector = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
     bins = np.arange(circle.radius_m - band_m, circle.radius_m + band_m + bin_m, bin_m)
