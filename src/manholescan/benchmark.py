@@ -124,7 +124,7 @@ def seen_references(truth_csv: Path, build) -> dict[str, tuple[float, float]]:
 
 def seen_reference_markdown(evaluation: Evaluation, seen: dict[str, tuple[float, float]], *,
                             limit: float = 8.0) -> list[str]:
-    """Cover height errors against the truth and against the part of its reference ring in view; the covers over ``limit`` %."""
+    """Cover height errors against the truth and against the part of its reference ring in view; those over ``limit`` %."""
     import math
 
     import numpy as np
@@ -154,8 +154,8 @@ def seen_reference_markdown(evaluation: Evaluation, seen: dict[str, tuple[float,
         "",
         "| reference | covers | median error | max error | within 8 % |",
         "|---|---:|---:|---:|---:|",
-        f"| the truth's ring (the score above) | {len(rows)} | {np.median(truth_err):.1f} % | {truth_err.max():.1f} % | "
-        f"{(truth_err <= limit).mean():.0%} |",
+        f"| the truth's ring (the score above) | {len(rows)} | {np.median(truth_err):.1f} % | "
+        f"{truth_err.max():.1f} % | {(truth_err <= limit).mean():.0%} |",
         f"| its part in view | {int(finite.sum())} | {np.median(seen_err[finite]):.1f} % | "
         f"{seen_err[finite].max():.1f} % | {(seen_err[finite] <= limit).mean():.0%} |",
         "",

@@ -14,7 +14,7 @@ from ..segment.grid import HeightGrid, fill_holes
 
 @dataclass(frozen=True)
 class KerbStep:
-    """The step's height (metres, signed: + up to the region), its line's two ends (2, 2) and its straightness (RMS, m)."""
+    """The step's height (m, signed: + up to the region), its line's two ends (2, 2) and straightness (RMS, m)."""
 
     height_m: float
     ends: np.ndarray

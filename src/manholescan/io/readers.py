@@ -95,7 +95,7 @@ def _short(exc: BaseException, limit: int = 200) -> str:
 
 
 def units_hint(points: np.ndarray) -> str | None:
-    """A note when a cloud, read as metres, spans more than a depth camera sees (over 50 m): likely millimetres or centimetres.
+    """A note when a cloud read as metres spans more than a depth camera sees (over 50 m): likely mm or cm.
 
     The spread is the largest 1st-99th percentile range of the coordinates (of at most 20,000 rows), so a
     few stray points do not count.

@@ -24,8 +24,8 @@ from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.planes import LocalPlane, fit_height_plane
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
 from ..segment.cells import EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, seen_near
-from ..segment.grid import (HeightGrid, cell_scatter, cell_std, deep_point_cells, fill_holes, height_grid, local_noise,
-                            without_points)
+from ..segment.grid import (HeightGrid, cell_scatter, cell_std, deep_point_cells, fill_holes, height_grid,
+                            local_noise, without_points)
 from ..segment.plane import require_road
 from .result import FoundObject, MethodResult, Stopwatch
 
@@ -447,7 +447,7 @@ def off_road_regions(grid: HeightGrid, height: np.ndarray, threshold: float,
 
 def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: float, cfg: Config,
                            points: PointHeights | None) -> Region | None:
-    """A lid lower than the noise-scaled threshold, found at a lower ``threshold``: only a region that measures as a cover counts.
+    """A lid under the noise-scaled threshold, sought beyond a lower ``threshold``: only a region measured as a cover counts.
 
     The border band's noise holds the road's undulation and slow depth errors as well as the cells'
     own noise; that margin keeps the blobs they make out of the decision. A lid is told from a blob by
