@@ -367,6 +367,17 @@ def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region
     # lid span all of it); pieces of a gap ring are joined below
     min_cells = 0.25 * np.pi * cfg.robust_cover_radius_min_m**2 / grid.cell_m**2
     others = [r for r in regions if r.obj.type != "manhole_cover"]
+    # pieces of one gap ring (a near-flush lid whose gap is seen only in places): their cells together
+    # run around a cover-sized circle; measured as the disk inside them (tried first: one measurement)
+    pieces = [r for r in others if r.comp is not None]
+    if len(pieces) >= 2:
+        union = np.logical_or.reduce([r.comp for r in pieces])
+        disk = _disk_inside_arc(grid, union, cfg)
+        if disk is not None:
+            merged = _measure_region(grid, height, disk, big & ~disk, cfg, points)
+            if merged is not None and merged.obj.type == "manhole_cover":
+                on_ring = [r for r in pieces if (r.comp & merged.cells).any()]
+                return [r for r in regions if all(r is not p for p in on_ring)] + [merged]
     for a_index, a in enumerate(others):
         for b in others[a_index + 1 :]:
             if np.linalg.norm(a.obj.centre[:2] - b.obj.centre[:2]) > reach:
@@ -377,16 +388,6 @@ def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region
             merged = _measure_region(grid, height, pair, big & ~pair, cfg, points)
             if merged is not None and merged.obj.type == "manhole_cover":
                 return [r for r in regions if r is not a and r is not b] + [merged]
-    # pieces of one gap ring (a near-flush lid whose gap is seen only in places): their cells together
-    # run around a cover-sized circle
-    pieces = [r for r in others if r.comp is not None]
-    if len(pieces) >= 2:
-        union = np.logical_or.reduce([r.comp for r in pieces])
-        if _disk_inside_arc(grid, union, cfg) is not None:
-            merged = _measure_region(grid, height, union, big & ~union, cfg, points)
-            if merged is not None and merged.obj.type == "manhole_cover":
-                on_ring = [r for r in pieces if (r.comp & merged.cells).any()]
-                return [r for r in regions if all(r is not p for p in on_ring)] + [merged]
     return regions
 
 
