@@ -547,8 +547,6 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
         global_road, noise = border_road(grid, height, band, cfg, rng)
         if global_road is not None:
             height[grid.valid] -= global_road.at(grid.centres(np.argwhere(grid.valid)))
-        # the band's noise less the road's slow shape: a cell about its neighbours
-        scatter = cell_scatter(height, grid.valid, band)
         # off the road: beyond the fixed threshold, and beyond the noise of a road cell (a far or noisier
         # sensor whose noise does not average out in a cell would otherwise fill the map with regions)
         threshold = max(cfg.robust_object_threshold_m, cfg.robust_noise_sigmas * noise)
@@ -565,10 +563,14 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             if region is not None:
                 regions.append(region)
         regions = _merge_split_lids(grid, height, regions, big, cfg, points)
-        # a lid under the threshold that the noise sets: sought against its cell-to-cell part alone
-        low_threshold = max(cfg.robust_object_threshold_m, cfg.robust_noise_sigmas * scatter)
-        if not any(r.obj.type == "manhole_cover" for r in regions) and low_threshold < threshold:
-            low = _cover_under_the_noise(grid, height, low_threshold, cfg, points)
+        # a lid under the threshold that the noise sets: sought against its cell-to-cell part alone (the
+        # band's noise less the road's slow shape: a cell about its neighbours)
+        if not any(r.obj.type == "manhole_cover" for r in regions) and threshold > cfg.robust_object_threshold_m:
+            scatter = cell_scatter(height, grid.valid, band)
+            low_threshold = max(cfg.robust_object_threshold_m, cfg.robust_noise_sigmas * scatter)
+            low = None
+            if low_threshold < threshold:
+                low = _cover_under_the_noise(grid, height, low_threshold, cfg, points)
             if low is not None:
                 regions = [r for r in regions if not (r.cells & low.cells).any()] + [low]
         if not any(r.obj.type == "manhole_cover" for r in regions):
@@ -576,7 +578,7 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             if flush is not None:
                 regions = [r for r in regions if not (r.cells & flush.cells).any()] + [flush]
         for region in regions:
-            if region.obj.type == "other":
+            if region.obj.type == "other" and region.obj.height_m >= cfg.robust_kerb_min_m:
                 _mark_kerb(grid, height, region, cfg)
     label_cells = np.full(grid.count.shape, L.ROAD_SURFACE, dtype=np.uint8)
     label_cells[off_road & ~candidates] = L.LOW_NOISE
