@@ -31,7 +31,7 @@ def kinds(result):
     return [(o.type, o.shape, round(o.height_m * 100, 1)) for o in result.objects]
 
 
-@pytest.mark.parametrize("kw", [{}, {"step": 0.18}, {"at": -0.1}, {"angle_deg": 25.0, "at": 0.2},
+@pytest.mark.parametrize("kw", [{}, {"step": 0.18}, {"at": 0.1}, {"angle_deg": 25.0, "at": 0.2},
                                 {"fall": 0.03}])
 def test_a_kerb_alone_is_reported_and_does_not_decide(kw):
     x, y, z = patch()
@@ -53,7 +53,7 @@ def test_a_cover_beside_a_kerb_decides():
     assert any(o.shape == "kerb" for o in result.objects)
 
 
-@pytest.mark.parametrize("name", ["ramped bump", "low step", "box at the edge", "step with a notch"])
+@pytest.mark.parametrize("name", ["ramped bump", "low step", "box at the edge", "step with a notch", "step down"])
 def test_what_is_not_a_kerb_still_counts(name):
     x, y, z = patch(seed=3)
     z = z.copy()
@@ -61,6 +61,8 @@ def test_what_is_not_a_kerb_still_counts(name):
         z += np.clip((y - 0.1) / 0.3, 0.0, 1.0) * 0.08
     elif name == "low step":  # a 4 cm settlement step across the view: below a kerb's upstand
         z = with_kerb(x, y, z, step=0.04)
+    elif name == "step down":  # the edge of a trench or an excavation across the view: not a kerb
+        z = with_kerb(x, y, z, step=-0.10)
     elif name == "box at the edge":  # a box against one side of the view: its edge towards the road is not one line
         z[(np.abs(x) < 0.25) & (y > 0.35)] += 0.12
     else:  # a raised slab whose edge towards the road has a step in it
@@ -80,9 +82,9 @@ def test_the_report_says_a_kerb_is_not_counted_and_the_map_draws_its_line():
     assert outline["label"].startswith("kerb 12") and np.asarray(outline["vertices"]).shape == (2, 2)
 
 
-@pytest.mark.parametrize("beyond_m", [0.35, -0.35])
+@pytest.mark.parametrize("beyond_m", [0.35, 0.15])
 def test_a_kerb_seen_by_the_simulated_camera(beyond_m):
-    """The footway as a 4 x 2 m block 12 cm high whose edge crosses the view (at -0.35 m it fills most of it)."""
+    """The footway as a 4 x 2 m block 12 cm high whose edge crosses the view beyond the aim point."""
     from manholescan.simulate import Camera, simulate_points
     from manholescan.simulate.catalogue import make_scene
     from manholescan.simulate.scene import aim_point

@@ -14,7 +14,7 @@ from ..segment.grid import HeightGrid, fill_holes
 
 @dataclass(frozen=True)
 class KerbStep:
-    """The step's height (m, signed: + up to the region), its line's two ends (2, 2) and straightness (RMS, m)."""
+    """The step's height up to the region (m), its line's two ends (2, 2) and its straightness (RMS, m)."""
 
     height_m: float
     ends: np.ndarray
@@ -26,7 +26,7 @@ def kerb_step(grid: HeightGrid, height: np.ndarray, region: np.ndarray, *, min_h
               sharp_share: float = 0.7) -> KerbStep | None:
     """The kerb step that bounds ``region`` (a mask of ``grid``; ``height`` over the road), or None.
 
-    A kerb and the footway behind it: the region's edge towards the road (away from the view's border)
+    A kerb and the footway behind it, up from the road: the region's edge towards the road (away from the view's border)
     is one straight line (RMS under ``max_rms_m``) whose two ends reach the view's border, the region lies
     on one side of it, its surface is a plane within ``max_slope`` of the road's (footway cross falls are
     2-4 %), and that level is reached at the edge: the cells 1-3 cm inside it stand at ``sharp_share`` of
@@ -67,7 +67,7 @@ def kerb_step(grid: HeightGrid, height: np.ndarray, region: np.ndarray, *, min_h
     if plane is None or float(np.hypot(*plane.gradient)) > max_slope:
         return None
     step = float(plane.at(middle[None])[0])
-    if not min_height_m <= abs(step) <= max_height_m:
+    if not min_height_m <= step <= max_height_m:  # up from the road: a step down may be a trench's edge
         return None
     near = (side * sign >= 0.01) & (side * sign <= 0.03)
     if near.sum() < 5 or np.median(values[near] / plane.at(cxy[near])) < sharp_share:
