@@ -355,6 +355,16 @@ def _cover_from_gap_walls(grid: HeightGrid, height: np.ndarray, h: np.ndarray, n
     return None
 
 
+def _min_lid_hull_cells(grid: HeightGrid, cfg: Config) -> float:
+    """A quarter of the smallest lid, in cells: a region (or pair) whose convex hull is smaller cannot hold a lid."""
+    return 0.25 * np.pi * cfg.robust_cover_radius_min_m**2 / grid.cell_m**2
+
+
+def _with_cover(regions: list[Region], cover: Region) -> list[Region]:
+    """``regions`` less those that share a cell with ``cover``, and ``cover``."""
+    return [r for r in regions if not (r.cells & cover.cells).any()] + [cover]
+
+
 def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region], big: np.ndarray,
                       cfg: Config, points: PointHeights | None = None) -> list[Region]:
     """Join two non-cover regions into one lid when together they measure as a cover.
@@ -364,8 +374,8 @@ def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region
     """
     reach = 2.0 * cfg.cover_radius_max_m
     # a pair whose hull is under a quarter of the smallest lid cannot hold one (the halves of a tilted
-    # lid span all of it); pieces of a gap ring are joined below
-    min_cells = 0.25 * np.pi * cfg.robust_cover_radius_min_m**2 / grid.cell_m**2
+    # lid span all of it); pieces of a gap ring are joined first, as their disk
+    min_cells = _min_lid_hull_cells(grid, cfg)
     others = [r for r in regions if r.obj.type != "manhole_cover"]
     # pieces of one gap ring (a near-flush lid whose gap is seen only in places): their cells together
     # run around a cover-sized circle; measured as the disk inside them (tried first: one measurement)
@@ -431,7 +441,7 @@ def road_plane(sample: np.ndarray, cfg: Config, rng: np.random.Generator):
 
 def off_road_regions(grid: HeightGrid, height: np.ndarray, threshold: float,
                      cfg: Config) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int]]:
-    """Cells off the road (beyond ``threshold``), those with an off-road neighbour, their labels and the largest labels.
+    """Cells off the road (beyond ``threshold``), those with an off-road neighbour, labels, the largest labels.
 
     Lone cells go (an outlier cell); thin lines stay (a lid's gap ring is one cell wide). At most six
     regions of the object area or more, largest first.
@@ -448,7 +458,7 @@ def off_road_regions(grid: HeightGrid, height: np.ndarray, threshold: float,
 
 def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: float, cfg: Config,
                            points: PointHeights | None) -> Region | None:
-    """A lid under the noise-scaled threshold, sought beyond a lower ``threshold``: only a region measured as a cover counts.
+    """A lid under the noise-scaled threshold, sought beyond a lower ``threshold``: only a cover counts.
 
     The border band's noise holds the road's undulation and slow depth errors as well as the cells'
     own noise; that margin keeps the blobs they make out of the decision. A lid is told from a blob by
@@ -457,9 +467,8 @@ def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: floa
     """
     _, _, labels, order = off_road_regions(grid, height, threshold, cfg)
     big = np.isin(labels, order)
-    # a region whose hull is under a quarter of the smallest lid cannot be one (a lid cut by the view, or
-    # the arc of a near-flush lid's gap, spans more); the noise's blobs are smaller
-    min_cells = 0.25 * np.pi * cfg.robust_cover_radius_min_m**2 / grid.cell_m**2
+    # a lid cut by the view, or the arc of a near-flush lid's gap, spans more; the noise's blobs are smaller
+    min_cells = _min_lid_hull_cells(grid, cfg)
     for lab in order:
         comp = labels == lab
         if hull_cell_count(comp) < min_cells:
@@ -572,11 +581,11 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             if low_threshold < threshold:
                 low = _cover_under_the_noise(grid, height, low_threshold, cfg, points)
             if low is not None:
-                regions = [r for r in regions if not (r.cells & low.cells).any()] + [low]
+                regions = _with_cover(regions, low)
         if not any(r.obj.type == "manhole_cover" for r in regions):
             flush = _cover_from_gap_walls(grid, height, h, near, big, cfg, points)
             if flush is not None:
-                regions = [r for r in regions if not (r.cells & flush.cells).any()] + [flush]
+                regions = _with_cover(regions, flush)
         for region in regions:
             if region.obj.type == "other" and region.obj.height_m >= cfg.robust_kerb_min_m:
                 _mark_kerb(grid, height, region, cfg)
