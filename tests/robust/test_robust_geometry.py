@@ -437,3 +437,20 @@ def test_rim_keeps_its_diameter_under_depth_noise_of_several_millimetres(sigma_m
     assert abs(circle[0].radius_m - 0.30) / 0.30 < 0.005  # old code: -1.9 % at 7 mm, -2.8 % at 9 mm
     centre = result.rotation @ np.array([0.02, -0.01, -0.02]) + result.translation  # in the plane frame
     np.testing.assert_allclose(circle[0].centre[:2], centre[:2], atol=0.003)
+
+
+@pytest.mark.parametrize("seed", [0, 6])
+def test_slightly_raised_lid_seen_obliquely_keeps_its_diameter(seed):
+    """Beyond the far rim of a lid 5 mm up, seen at 56 degrees, the gap is hidden and the frame lies within the
+    lid's tolerance: a sector ended there by noise alone, with the lid's level after it, is not an edge."""
+    from manholescan.simulate import Camera, simulate_points
+    from manholescan.simulate.catalogue import make_scene
+
+    camera = Camera(height_m=0.9, pitch_deg=56.0).with_noise(sigma_at_1m_m=0.0025)
+    scene = make_scene("cover_flush", np.random.default_rng(seed), camera=camera, offset_m=0.005, gap_width_m=0.0075,
+                       relief_m=0.002, frame_width_m=0.065, radius_m=0.30, frame_offset_m=0.0)
+    points, _ = simulate_points(scene, camera, np.random.default_rng(seed))
+    result = run_robust(points, CFG)
+    circle = [o for o in result.objects if o.type == "manhole_cover" and o.shape == "circle"]
+    assert circle, [(o.type, o.shape) for o in result.objects]
+    assert abs(circle[0].radius_m / scene.truth(camera)["radius_m"] - 1) < 0.01  # old code: +1.54 / +1.50 %

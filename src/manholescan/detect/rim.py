@@ -79,7 +79,8 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     ended by the first bin where ``stop_share`` (a quarter) or more of the points, and at least two, are
     off it (the gap's floor and walls, the road step: a lone flying pixel does not end it); empty bins
     (an unseen gap) are passed over, and a sector where no bin ends the lid keeps no edge (beyond a
-    near-flush lid the frame lies at the lid's level, and its points would count as lid). The edge is then found from how many points lie on the lid's top surface
+    near-flush lid the frame lies at the lid's level, and its points would count as lid), nor does one whose
+    next bin with points is back on the lid (noise ended it on such a frame). The edge is then found from how many points lie on the lid's top surface
     (within ``top_m`` of its plane, above the gap's walls) up to that bin, against their density in the
     first ``inner_bins`` bins, which lie on the lid: E = sqrt(a^2 + (b^2 - a^2) n / n_inner) for a
     wedge. Depth noise moves points both ways along the rim and keeps their number, so this extent
@@ -132,6 +133,12 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     if skip is not None:
         keep &= ~skip
     keep &= stop < nb  # no end seen: the frame beyond may lie at the lid's level (a near-flush lid)
+    # a stop the next populated bin does not confirm (back on the lid): noise on a frame at the lid's level
+    after = good & (column[None, :] > stop[:, None])
+    nxt = np.where(after.any(axis=1), after.argmax(axis=1), nb)
+    confirmed = (nxt >= nb) | bad[np.arange(sectors), np.minimum(nxt, nb - 1)]
+    if (keep & confirmed).sum() >= sectors // 3:
+        keep &= confirmed
     rows = np.flatnonzero(keep)
     # the extent of the lid's top surface from its point count (up to and with the stop bin)
     a, b = bins[0], bins[inner_bins]
