@@ -454,3 +454,19 @@ def test_slightly_raised_lid_seen_obliquely_keeps_its_diameter(seed):
     circle = [o for o in result.objects if o.type == "manhole_cover" and o.shape == "circle"]
     assert circle, [(o.type, o.shape) for o in result.objects]
     assert abs(circle[0].radius_m / scene.truth(camera)["radius_m"] - 1) < 0.01  # old code: +1.54 / +1.50 %
+
+
+def test_rim_ends_at_the_lid_not_at_the_frame_wall_beyond_an_unseen_gap():
+    """Seen from above, a deep 8 mm gap returns nothing and the frame's wall beyond it passes through the lid's
+    level: the lid's extent is counted up to its last points, not up to that wall (old code: +0.6-0.7 %)."""
+    rng = np.random.default_rng(0)
+    x, y, z = road(spacing=0.003, noise=0.0015)
+    r = np.hypot(x - 0.02, y + 0.01)
+    z[r <= 0.33] -= 0.02
+    seen = ~((r > 0.33) & (r <= 0.338))
+    t = rng.uniform(0, 2 * np.pi, 4000)
+    wall = np.c_[0.02 + 0.338 * np.cos(t), -0.01 + 0.338 * np.sin(t), rng.uniform(-0.045, 0.0, t.size)]
+    result = run_robust(np.vstack([cloud(x, y, z)[seen], wall]), CFG, z_up=True)
+    circle = [o for o in result.objects if o.type == "manhole_cover" and o.shape == "circle"]
+    assert circle, [(o.type, o.shape) for o in result.objects]
+    assert abs(circle[0].radius_m / 0.33 - 1) < 0.003

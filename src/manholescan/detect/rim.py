@@ -81,7 +81,9 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     (an unseen gap) are passed over, and a sector where no bin ends the lid keeps no edge (beyond a
     near-flush lid the frame lies at the lid's level, and its points would count as lid), nor does one whose
     next bin with points is back on the lid (noise ended it on such a frame). The edge is then found from how many points lie on the lid's top surface
-    (within ``top_m`` of its plane, above the gap's walls) up to that bin, against their density in the
+    (within ``top_m`` of its plane, above the gap's walls) up to that bin (up to the last bin with lid
+    points, where bins without any lie between: an unseen gap, and the stop is the frame's wall beyond it,
+    whose points pass through the lid's level), against their density in the
     first ``inner_bins`` bins, which lie on the lid: E = sqrt(a^2 + (b^2 - a^2) n / n_inner) for a
     wedge. Depth noise moves points both ways along the rim and keeps their number, so this extent
     is not pushed outwards as the farthest lid point is (sectors without that density use it).
@@ -127,7 +129,10 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     usable = good & (column[None, :] < stop[:, None])
     has = usable.any(axis=1)
     first = usable.argmax(axis=1)
-    last = nb - 1 - usable[:, ::-1].argmax(axis=1)
+    # the last bin before the stop that holds lid points (those after it, up to the stop, are the gap's)
+    with_lid = usable & (on_lid > 0)
+    last = np.where(with_lid.any(axis=1), nb - 1 - with_lid[:, ::-1].argmax(axis=1),
+                    nb - 1 - usable[:, ::-1].argmax(axis=1))
     counts_on = on_lid.sum(axis=1)
     keep = has & (first <= 2) & (counts_on >= 5) & (total.sum(axis=1) - counts_on >= 5)
     if skip is not None:
@@ -140,10 +145,13 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     if (keep & confirmed).sum() >= sectors // 3:
         keep &= confirmed
     rows = np.flatnonzero(keep)
-    # the extent of the lid's top surface from its point count (up to and with the stop bin)
+    # the extent of the lid's top surface from its point count
     a, b = bins[0], bins[inner_bins]
     n_inner = on_top[:, :inner_bins].sum(axis=1)
-    n_edge = (on_top * (column[None, :] <= np.minimum(stop, nb - 1)[:, None])).sum(axis=1)
+    # up to and with the stop bin, where the rim's bin holds the gap's first points; up to the last lid bin
+    # where a hidden stretch of gap lies between (the stop bin is then the frame's wall, not the rim)
+    upto = np.where(stop == last + 1, np.minimum(stop, nb - 1), last)
+    n_edge = (on_top * (column[None, :] <= upto[:, None])).sum(axis=1)
     dense = (n_inner >= 5) & good[:, :inner_bins].all(axis=1)
     edge_r = np.sqrt(a * a + (b * b - a * a) * n_edge[rows] / np.maximum(n_inner[rows], 1))
     sparse = ~dense[rows]
