@@ -470,3 +470,50 @@ def test_rim_ends_at_the_lid_not_at_the_frame_wall_beyond_an_unseen_gap():
     circle = [o for o in result.objects if o.type == "manhole_cover" and o.shape == "circle"]
     assert circle, [(o.type, o.shape) for o in result.objects]
     assert abs(circle[0].radius_m / 0.33 - 1) < 0.003
+
+
+def _correlated_noise_patch(seed, *, lid, sigma_m=0.011):
+    """A z-up road whose depth noise is correlated over ~5 mm (sigma_m of it, plus 3 mm white), optionally
+    with a lid 1.2 cm sunk in an 8 mm gap: a cell mean keeps most of that noise."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(seed)
+    g = np.arange(-0.75, 0.75, 0.003)
+    x, y = np.meshgrid(g, g)
+    field = ndimage.gaussian_filter(rng.normal(0, 1, x.shape), 1.5)
+    z = field * sigma_m / field.std() + rng.normal(0, 0.003, x.shape)
+    x, y, z = x.ravel(), y.ravel(), z.ravel()
+    if lid:
+        r = np.hypot(x - 0.03, y + 0.02)
+        z[r <= 0.30] -= 0.012
+        z[(r > 0.30) & (r <= 0.308)] -= 0.03
+    return cloud(x, y, z)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_lid_under_its_cells_own_noise_is_found_on_the_smoothed_map(seed):
+    """Cell noise of ~1 cm, correlated over pixels: no cell shows a 1.2 cm lid, its 5 cm mean does (old code: none)."""
+    result = run_robust(_correlated_noise_patch(seed, lid=True), CFG, z_up=True)
+    circle = [o for o in result.objects if o.type == "manhole_cover" and o.shape == "circle"]
+    assert result.anomaly_type == "manhole_cover" and circle, [(o.type, o.shape) for o in result.objects]
+    assert abs(result.height_m - 0.012) < 0.002
+    assert abs(circle[0].radius_m / 0.30 - 1) < 0.1
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_the_same_noise_without_a_lid_gives_no_cover(seed):
+    result = run_robust(_correlated_noise_patch(seed, lid=False), CFG, z_up=True)
+    assert result.anomaly_type == "none" and result.status == "normal", [(o.type, o.height_m) for o in result.objects]
+
+
+def test_box_mean_averages_the_seen_cells_and_marks_the_squares_mostly_seen():
+    from manholescan.segment.grid import box_mean
+
+    values = np.arange(25, dtype=float).reshape(5, 5)
+    valid = np.ones((5, 5), dtype=bool)
+    valid[0, :] = False
+    mean, averaged = box_mean(values, valid, 3, min_share=0.5)
+    assert mean[2, 2] == pytest.approx(values[1:4, 1:4].mean())
+    assert mean[1, 1] == pytest.approx(values[1:3, 0:3].mean())  # the unseen row is left out, not read as 0
+    assert not averaged[0].any() and averaged[2].all()
+    assert not averaged[1, 0] and mean[1, 0] == values[1, 0]  # 4 of 9 seen: the cell keeps its own value

@@ -69,7 +69,7 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
                             band_m: float = 0.02, tolerance_m: float = 0.01, top_m: float = 0.003,
                             stop_share: float = 0.25, bin_m: float = 0.002, sectors: int = 72,
                             inner_bins: int = 5, skip: np.ndarray | None = None,
-                            noise_sigmas: float = 3.0) -> CircleModel:
+                            noise_sigmas: float = 3.0, inward_m: float = 0.0) -> CircleModel:
     """Sub-cell rim: per angular sector, how far the lid's top surface reaches; a circle through those edges.
 
     ``lid_height(xy)`` is the lid plane in the points' height frame. In each sector, of the points within
@@ -89,10 +89,11 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     is not pushed outwards as the farthest lid point is (sectors without that density use it).
     Sectors with too few points, and those ``skip`` marks (``sectors`` booleans: where the road's edge
     hides the lid's rim from the camera), keep no edge; fewer than a third of the sectors with an edge
-    returns the input circle.
+    returns the input circle. ``inward_m`` widens the band inwards (a circle found on a smoothed map,
+    where a sunk lid's gap and frame blur into its outline, may lie that much outside the rim).
     """
     cells = disk_cells(grid, circle.centre, circle.radius_m + band_m + grid.cell_m,
-                        inner=circle.radius_m - band_m - grid.cell_m)
+                        inner=circle.radius_m - band_m - inward_m - grid.cell_m)
     if len(cells) == 0:
         return circle
     mask = np.zeros(grid.count.size, dtype=bool)
@@ -101,19 +102,19 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     near_xy = points.xy(near)
     d = near_xy - circle.centre
     r = np.hypot(d[:, 0], d[:, 1])
-    inside = np.abs(r - circle.radius_m) <= band_m
+    inside = (r >= circle.radius_m - band_m - inward_m) & (r <= circle.radius_m + band_m)
     near, near_xy, d, r = near[inside], near_xy[inside], d[inside], r[inside]
     signed = points.over_road(near, near_xy) - lid_height(near_xy)
     deviation = np.abs(signed)
     # the lid's own points scatter by the depth noise: where that is several mm (far, grazing, a noisier
     # sensor) a fixed 1 cm let noise end sectors inside the lid (7-9 mm noise: diameters 2-3 % small)
-    inside_points = signed[r < circle.radius_m - 0.008]
+    inside_points = signed[r < circle.radius_m - inward_m - 0.008]
     if noise_sigmas > 0 and len(inside_points) >= 30:
         sigma = 1.4826 * float(np.median(np.abs(inside_points - np.median(inside_points))))
         tolerance_m = max(tolerance_m, noise_sigmas * sigma)
     lid = deviation <= tolerance_m
     sector = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
-    bins = np.arange(circle.radius_m - band_m, circle.radius_m + band_m + bin_m, bin_m)
+    bins = np.arange(circle.radius_m - band_m - inward_m, circle.radius_m + band_m + bin_m, bin_m)
     nb = len(bins)
     key = sector * nb + np.clip(np.digitize(r, bins) - 1, 0, nb - 1)
 
@@ -165,7 +166,7 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     if len(edges) < sectors // 3:
         return circle
     refined = CircleModel.from_estimate(edges)
-    if refined is None or abs(refined.radius_m - circle.radius_m) > band_m:
+    if refined is None or abs(refined.radius_m - circle.radius_m) > band_m + inward_m:
         return circle
     return refined
 

@@ -24,8 +24,8 @@ from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.planes import LocalPlane, fit_height_plane
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
 from ..segment.cells import EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, seen_near
-from ..segment.grid import (HeightGrid, cell_scatter, cell_std, deep_point_cells, fill_holes, height_grid,
-                            local_noise, without_points)
+from ..segment.grid import (HeightGrid, box_mean, cell_scatter, cell_std, deep_point_cells, fill_holes,
+                            height_grid, local_noise, without_points)
 from ..segment.plane import require_road
 from .result import FoundObject, MethodResult, Stopwatch
 
@@ -77,10 +77,12 @@ def polygon_cells(grid: HeightGrid, corners: np.ndarray) -> np.ndarray:
 
 
 def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, others: np.ndarray,
-                    cfg: Config, points: PointHeights | None = None, walls: np.ndarray | None = None) -> Region | None:
+                    cfg: Config, points: PointHeights | None = None, walls: np.ndarray | None = None,
+                    blur_m: float = 0.0) -> Region | None:
     """Local road, lid plane, outline, type and heights of one off-road region (``others``: other regions' cells).
 
     ``walls``: cells known not to be lid whatever their mean (a gap's walls, see ``_cover_from_gap_walls``).
+    ``blur_m``: ``height`` is a map smoothed over that width (``_cover_on_the_smoothed_map``).
 
     Everything after the region's cells runs on the window of the map that the road ring can reach
     (the region plus ``robust_ring_outer_m``): the same result as on the whole map, at a fraction of the
@@ -90,7 +92,7 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
     pad = int(np.ceil(cfg.robust_ring_outer_m / grid.cell_m)) + 2
     win = bounding_window(filled, pad)
     region = _measure_window(grid.crop(win), height[win], filled[win], others[win], cfg, points, grid,
-                             None if walls is None else walls[win])
+                             None if walls is None else walls[win], blur_m)
     if region is None:
         return None
     if region.obj.type == "manhole_cover":
@@ -102,7 +104,7 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
             grown = filled | outline
             win2 = bounding_window(grown, pad)
             again = _measure_window(grid.crop(win2), height[win2], grown[win2], others[win2] & ~grown[win2], cfg,
-                                    points, grid, None if walls is None else walls[win2])
+                                    points, grid, None if walls is None else walls[win2], blur_m)
             if again is not None and again.obj.type == "manhole_cover":
                 region, win = again, win2
 
@@ -115,7 +117,8 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
 
 
 def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, others: np.ndarray, cfg: Config,
-                    points: PointHeights | None, whole: HeightGrid, walls: np.ndarray | None = None) -> Region | None:
+                    points: PointHeights | None, whole: HeightGrid, walls: np.ndarray | None = None,
+                    blur_m: float = 0.0) -> Region | None:
     """_measure_region on a window ``grid`` of the ``whole`` map.
 
     The road ring takes every seen cell around the region but those of other regions, whatever its
@@ -172,7 +175,9 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
                                  > max(cfg.robust_lid_tolerance_m, cfg.robust_noise_sigmas * lid_plane.sigma_m))
     if walls is not None:
         off_lid |= walls
-    edges = edge_midpoints(grid, lid, off_lid)
+    # on a smoothed map the lid's step is spread over the blur, and the cells beside its edge lie within
+    # the lid's tolerance: there its edge is where its cells end
+    edges = edge_midpoints(grid, lid, None if blur_m > 0 else off_lid)
     circle = CircleModel.from_estimate(edges) if len(edges) >= 10 else None
     rect = RectangleModel.from_estimate(edges if len(edges) >= 10 else lid_xy) if len(lid_ij) >= 10 else None
     shape, outline_xy = "irregular", None
@@ -206,6 +211,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
                     points, whole, lambda xy: road.at(xy) + lid_plane.at(xy), circle,
                     tolerance_m=max(0.01, cfg.robust_lid_tolerance_m), top_m=cfg.robust_rim_top_m,
                     stop_share=cfg.robust_rim_stop_share, skip=skip, noise_sigmas=cfg.robust_noise_sigmas,
+                    inward_m=blur_m,
                 )
                 ring_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
             shape, outline_xy = "circle", ring_xy
@@ -457,13 +463,15 @@ def off_road_regions(grid: HeightGrid, height: np.ndarray, threshold: float,
 
 
 def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: float, cfg: Config,
-                           points: PointHeights | None) -> Region | None:
+                           points: PointHeights | None, blur_cells: int = 0) -> Region | None:
     """A lid under the noise-scaled threshold, sought beyond a lower ``threshold``: only a cover counts.
 
     The border band's noise holds the road's undulation and slow depth errors as well as the cells'
     own noise; that margin keeps the blobs they make out of the decision. A lid is told from a blob by
     its outline, size and plane, so it is sought over the cells beyond the cells' own noise
-    (``cell_scatter``), and only a cover is kept.
+    (``cell_scatter``), and only a cover is kept. On a map smoothed over ``blur_cells`` a region beyond
+    the threshold is the lid's core: it is grown, within the blur, over the cells beyond half its level
+    above the road around it (a blurred step is at its half height).
     """
     _, _, labels, order = off_road_regions(grid, height, threshold, cfg)
     big = np.isin(labels, order)
@@ -473,10 +481,44 @@ def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: floa
         comp = labels == lab
         if hull_cell_count(comp) < min_cells:
             continue
-        region = _measure_region(grid, height, comp, big & ~comp, cfg, points)
+        if blur_cells:
+            comp = _grown_to_half_level(grid, height, comp, blur_cells)
+        region = _measure_region(grid, height, comp, big & ~comp, cfg, points, blur_m=blur_cells * grid.cell_m)
         if region is not None and region.obj.type == "manhole_cover":
             return region
     return None
+
+
+def _grown_to_half_level(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, blur_cells: int) -> np.ndarray:
+    """``comp`` and the cells within ``blur_cells`` of it, connected to it, beyond half its level over the road around."""
+    near = ndimage.binary_dilation(comp, disk(blur_cells))
+    around = ndimage.binary_dilation(comp, disk(3 * blur_cells)) & ~near & grid.valid
+    base = float(np.median(height[around])) if around.sum() >= 20 else 0.0
+    level = float(np.median(height[comp])) - base
+    beyond = grid.valid & near & (np.sign(level) * (height - base) > 0.5 * abs(level))
+    labels, _ = ndimage.label(beyond | comp, EIGHT)
+    return np.isin(labels, np.unique(labels[comp]))
+
+
+def _cover_on_the_smoothed_map(grid: HeightGrid, height: np.ndarray, band: np.ndarray, threshold: float,
+                               cfg: Config, points: PointHeights | None) -> Region | None:
+    """A lid under its cells' own noise, sought on the map's mean over ``robust_smooth_m`` squares.
+
+    A lid is 0.4 m across or more: its level holds over hundreds of cells, while the noise of one cell
+    mean (4-8 mm where the depth noise is correlated over pixels) falls in a 5 x 5 cell mean to 2-4 mm;
+    so a 1 cm lid that no cell shows stands out of the smoothed map. Its outline there is blurred: the
+    circle may wobble by more (``robust_smooth_circle_rms_fraction``), and the rim is refined on the points.
+    """
+    window = max(3, int(round(cfg.robust_smooth_m / grid.cell_m)) | 1)
+    smooth, averaged = box_mean(height, grid.valid, window)
+    # the smoothed map's noise, on cells whose square is mostly seen (at the view's edge a square holds
+    # fewer cells and keeps more of their noise)
+    sigma = cell_scatter(smooth, averaged, band, window=3 * window)
+    low = max(cfg.robust_object_threshold_m, cfg.robust_noise_sigmas * sigma)
+    if low >= threshold:
+        return None
+    blurred = cfg.replace(robust_circle_max_rms_fraction=cfg.robust_smooth_circle_rms_fraction)
+    return _cover_under_the_noise(grid, smooth, low, blurred, points, blur_cells=window)
 
 
 def border_band(grid: HeightGrid) -> np.ndarray:
@@ -580,6 +622,8 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             low = None
             if low_threshold < threshold:
                 low = _cover_under_the_noise(grid, height, low_threshold, cfg, points)
+            if low is None:
+                low = _cover_on_the_smoothed_map(grid, height, band, threshold, cfg, points)
             if low is not None:
                 regions = _with_cover(regions, low)
         if not any(r.obj.type == "manhole_cover" for r in regions):

@@ -140,6 +140,17 @@ def local_noise(std: np.ndarray, *, block: int = 4) -> np.ndarray:
     return np.repeat(np.repeat(median, block, axis=0), block, axis=1)[:nx, :ny]
 
 
+def box_mean(values: np.ndarray, valid: np.ndarray, window: int, *,
+             min_share: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
+    """Mean of the valid cells in each cell's ``window`` x ``window`` square, and the valid cells where that
+    square holds ``min_share`` or more data (elsewhere the cell keeps its own value): the map at a coarser
+    scale, its noise averaged down."""
+    total = ndimage.uniform_filter(np.where(valid, values, 0.0), window, mode="constant")
+    share = ndimage.uniform_filter(valid.astype(np.float64), window, mode="constant")
+    enough = valid & (share >= min_share)
+    return np.where(enough, total / np.maximum(share, 1e-12), np.where(valid, values, 0.0)), enough
+
+
 def cell_scatter(values: np.ndarray, valid: np.ndarray, member: np.ndarray, *, window: int = 5) -> float:
     """Robust sigma of the member cells' values about the mean of their ``window`` x ``window`` neighbourhood (valid cells).
 
