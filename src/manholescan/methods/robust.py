@@ -622,7 +622,8 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             low = None
             if low_threshold < threshold:
                 low = _cover_under_the_noise(grid, height, low_threshold, cfg, points)
-            if low is None:
+            if low is None and low_threshold > cfg.robust_object_threshold_m:
+                # the cells' own noise keeps a lid under the threshold: averaged over 5 cm it may not
                 low = _cover_on_the_smoothed_map(grid, height, band, threshold, cfg, points)
             if low is not None:
                 regions = _with_cover(regions, low)
