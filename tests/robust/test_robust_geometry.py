@@ -517,3 +517,14 @@ def test_box_mean_averages_the_seen_cells_and_marks_the_squares_mostly_seen():
     assert mean[1, 1] == pytest.approx(values[1:3, 0:3].mean())  # the unseen row is left out, not read as 0
     assert not averaged[0].any() and averaged[2].all()
     assert not averaged[1, 0] and mean[1, 0] == values[1, 0]  # 4 of 9 seen: the cell keeps its own value
+
+
+def test_a_lid_found_on_the_smoothed_map_has_an_uncertainty_that_covers_its_error():
+    """The smoothed cells of a window share their noise; the height's uncertainty still covers its error."""
+    errors, uncertainties = [], []
+    for seed in range(3):
+        result = run_robust(_correlated_noise_patch(seed, lid=True), CFG, z_up=True)
+        cover = next(o for o in result.objects if o.type == "manhole_cover")
+        errors.append(abs(cover.height_m - 0.012))
+        uncertainties.append(cover.uncertainty_m)
+    assert all(e <= u for e, u in zip(errors, uncertainties)), (errors, uncertainties)

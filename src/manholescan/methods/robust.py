@@ -236,7 +236,9 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         tilt = float(np.degrees(np.arctan(np.hypot(*gradient))))
         highest, lowest = float(offsets.max()), float(offsets.min())
         azimuth = float(np.degrees(np.arctan2(-gradient[1], -gradient[0])) % 360.0)
-        se = np.sqrt(lid_plane.sigma_m**2 / max(lid_plane.cells, 1) + road.sigma_m**2 / max(road.cells, 1))
+        # on a smoothed map a window of cells shares one cell's worth of noise: fewer independent cells
+        shared = max(1.0, (blur_m / cell) ** 2)
+        se = np.sqrt(shared * (lid_plane.sigma_m**2 / max(lid_plane.cells, 1) + road.sigma_m**2 / max(road.cells, 1)))
         uncertainty = float(2.0 * se + 0.5 * road.sigma_m)
         obj = FoundObject(
             index=np.zeros(0, dtype=np.int64), type=kind, height_m=max(0.0, highest) + max(0.0, -lowest),
