@@ -79,14 +79,15 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     ended by the first bin where ``stop_share`` (a quarter) or more of the points, and at least two, are
     off it (the gap's floor and walls, the road step: a lone flying pixel does not end it); empty bins
     (an unseen gap) are passed over, and a sector where no bin ends the lid keeps no edge (beyond a
-    near-flush lid the frame lies at the lid's level, and its points would count as lid), nor does one whose
-    next bin with points is back on the lid (noise ended it on such a frame). The edge is then found from how many points lie on the lid's top surface
-    (within ``top_m`` of its plane, above the gap's walls) up to that bin (up to the last bin with lid
-    points, where bins without any lie between: an unseen gap, and the stop is the frame's wall beyond it,
-    whose points pass through the lid's level), against their density in the
-    first ``inner_bins`` bins, which lie on the lid: E = sqrt(a^2 + (b^2 - a^2) n / n_inner) for a
-    wedge. Depth noise moves points both ways along the rim and keeps their number, so this extent
-    is not pushed outwards as the farthest lid point is (sectors without that density use it).
+    near-flush lid the frame lies at the lid's level, and its points would count as lid), nor does one
+    whose next bin with points is back on the lid (noise ended it on such a frame). The edge is then found
+    from how many points lie on the lid's top surface (within ``top_m`` of its plane, above the gap's
+    walls) up to that bin (up to the last bin with lid points, where bins without any lie between: an
+    unseen gap, and the stop is the frame's wall beyond it, whose points pass through the lid's level),
+    against their density in the first ``inner_bins`` bins, which lie on the lid:
+    E = sqrt(a^2 + (b^2 - a^2) n / n_inner) for a wedge. Depth noise moves points both ways along the rim
+    and keeps their number, so this extent is not pushed outwards as the farthest lid point is (sectors
+    without that density use it).
     Sectors with too few points, and those ``skip`` marks (``sectors`` booleans: where the road's edge
     hides the lid's rim from the camera), keep no edge; fewer than a third of the sectors with an edge
     returns the input circle. ``inward_m`` widens the band inwards (a circle found on a smoothed map,

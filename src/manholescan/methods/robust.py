@@ -238,7 +238,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         azimuth = float(np.degrees(np.arctan2(-gradient[1], -gradient[0])) % 360.0)
         # on a smoothed map a window of cells shares one cell's worth of noise: fewer independent cells
         shared = max(1.0, (blur_m / cell) ** 2)
-        se = np.sqrt(shared * (lid_plane.sigma_m**2 / max(lid_plane.cells, 1) + road.sigma_m**2 / max(road.cells, 1)))
+        se = np.sqrt(shared * (lid_plane.sigma_m**2 / max(lid_plane.cells, 1)
+                               + road.sigma_m**2 / max(road.cells, 1)))
         uncertainty = float(2.0 * se + 0.5 * road.sigma_m)
         obj = FoundObject(
             index=np.zeros(0, dtype=np.int64), type=kind, height_m=max(0.0, highest) + max(0.0, -lowest),
@@ -485,14 +486,15 @@ def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: floa
             continue
         if blur_cells:
             comp = _grown_to_half_level(grid, height, comp, blur_cells)
-        region = _measure_region(grid, height, comp, big & ~comp, cfg, points, blur_m=blur_cells * grid.cell_m)
+        region = _measure_region(grid, height, comp, big & ~comp, cfg, points,
+                                 blur_m=blur_cells * grid.cell_m)
         if region is not None and region.obj.type == "manhole_cover":
             return region
     return None
 
 
 def _grown_to_half_level(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, blur_cells: int) -> np.ndarray:
-    """``comp`` and the cells within ``blur_cells`` of it, connected to it, beyond half its level over the road around."""
+    """``comp`` and the cells connected to it within ``blur_cells`` beyond half its level over the road around it."""
     near = ndimage.binary_dilation(comp, disk(blur_cells))
     around = ndimage.binary_dilation(comp, disk(3 * blur_cells)) & ~near & grid.valid
     base = float(np.median(height[around])) if around.sum() >= 20 else 0.0
