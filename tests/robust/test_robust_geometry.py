@@ -528,3 +528,17 @@ def test_a_lid_found_on_the_smoothed_map_has_an_uncertainty_that_covers_its_erro
         errors.append(abs(cover.height_m - 0.012))
         uncertainties.append(cover.uncertainty_m)
     assert all(e <= u for e, u in zip(errors, uncertainties)), (errors, uncertainties)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_lid_at_the_largest_radius_is_a_cover_when_its_cell_circle_reads_a_cell_over(seed):
+    """A 0.448 m lid sampled every 8 mm (a low-resolution sensor): its cells grow, and the circle through their
+    edges can read over the 0.45 m limit by under a cell; the limit allows that cell (old code: `none` on seed 1)."""
+    x, y, z = road(spacing=0.008, half=0.8, noise=0.003, seed=seed)
+    r = np.hypot(x - 0.01, y + 0.02)
+    z[r <= 0.448] -= 0.028
+    z[(r > 0.448) & (r <= 0.466)] -= 0.046
+    result = run_robust(cloud(x, y, z), CFG, z_up=True)
+    cover = [o for o in result.objects if o.type == "manhole_cover"]
+    assert result.anomaly_type == "manhole_cover" and cover, [(o.type, o.shape) for o in result.objects]
+    assert abs(cover[0].radius_m / 0.448 - 1) < 0.01

@@ -193,7 +193,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         fill = (~off_lid[tuple(seen_disk.T)]).mean() if len(seen_disk) else 0.0
         spill = 1.0 - in_disk.mean()
         is_circle = (
-            cfg.robust_cover_radius_min_m <= circle.radius_m <= cfg.cover_radius_max_m
+            cfg.robust_cover_radius_min_m <= circle.radius_m <= cfg.cover_radius_max_m + cell
             and circle.rms_m <= cfg.robust_circle_max_rms_fraction * circle.radius_m
             and rim_coverage_deg(edges, circle.centre) >= cfg.robust_min_rim_coverage_deg
             and fill >= cfg.robust_min_fill
