@@ -125,8 +125,8 @@ def inspect(
     try:
         inspection = inspect_cloud(cloud, config)
     except InputError as error:  # a cloud in the wrong units fails here: say so in the same line
-        hint = units_hint(cloud.points)
-        if hint is None or cloud.format in ("las", "laz"):
+        hint = units_hint(cloud.points, cloud.format)
+        if hint is None:
             raise
         raise InputError(f"{error.message}; {hint}", path=error.path or path) from error
     inspection.report.timings_ms = {"read": round(read_ms, 3), **inspection.report.timings_ms}

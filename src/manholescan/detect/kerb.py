@@ -1,4 +1,4 @@
-"""A kerb in view: a straight step across the view up (or down) to a level surface, not a road anomaly."""
+"""A kerb in view: a straight step across the view up to a level footway, not a road anomaly."""
 
 from __future__ import annotations
 

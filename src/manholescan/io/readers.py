@@ -94,14 +94,14 @@ def _short(exc: BaseException, limit: int = 200) -> str:
     return line if len(line) <= limit else line[: limit - 3] + "..."
 
 
-def units_hint(points: np.ndarray) -> str | None:
+def units_hint(points: np.ndarray, fmt: str | None = None) -> str | None:
     """A note when a cloud read as metres spans more than a depth camera sees (over 50 m): likely mm or cm.
 
     The spread is the largest 1st-99th percentile range of the coordinates (of at most 20,000 rows), so a
-    few stray points do not count.
+    few stray points do not count. None for a LAS/LAZ file (``fmt``), which states its own scale.
     """
     pts = np.asarray(points)
-    if len(pts) == 0:
+    if len(pts) == 0 or fmt in ("las", "laz"):
         return None
     sample = pts[:: max(1, len(pts) // 20_000)]
     spread = float(np.max(np.percentile(sample, 99, axis=0) - np.percentile(sample, 1, axis=0)))
@@ -115,7 +115,7 @@ def _finish(coords: np.ndarray, path: Path, fmt: str, *, z_up: bool,
             origin_hint: np.ndarray | None) -> Cloud:
     """Drop non-finite rows, recentre large coordinates, and wrap the result in a Cloud."""
     coords, notes = _drop_non_finite(np.asarray(coords, dtype=np.float64), path)
-    hint = None if fmt in ("las", "laz") else units_hint(coords)  # LAS files state their scale
+    hint = units_hint(coords, fmt)
     if hint:
         notes.append(hint)
     origin = _origin(coords, origin_hint, path)

@@ -159,13 +159,11 @@ def cell_scatter(values: np.ndarray, valid: np.ndarray, member: np.ndarray, *, w
     in its residuals. Scaled by 1 / sqrt(1 - 1 / window^2), so that independent cells give their own
     sigma; 0.0 without a member cell that has half its neighbourhood valid.
     """
-    weight = valid.astype(np.float64)
-    total = ndimage.uniform_filter(np.where(valid, values, 0.0), window, mode="constant")
-    share = ndimage.uniform_filter(weight, window, mode="constant")
-    use = member & valid & (share > 0.5)
+    mean, half_seen = box_mean(values, valid, window, min_share=0.5)
+    use = member & half_seen
     if not use.any():
         return 0.0
-    deviation = values[use] - total[use] / share[use]
+    deviation = values[use] - mean[use]
     mad = float(np.median(np.abs(deviation - np.median(deviation))))
     return 1.4826 * mad / float(np.sqrt(1.0 - 1.0 / window**2))
 
