@@ -88,6 +88,7 @@ class Config:
     robust_kerb_max_m: float = 0.30
     robust_smooth_m: float = 0.05
     robust_smooth_circle_rms_fraction: float = 0.06
+    robust_ring_block_m: float = 0.02
     square_side_min_m: float = 0.45
     square_side_max_m: float = 0.85
 
@@ -145,7 +146,7 @@ def _check(cfg: Config) -> Config:
         "robust_max_height_m", "robust_object_threshold_m", "robust_min_object_area_m2", "robust_ring_outer_m",
         "robust_lid_tolerance_m", "robust_circle_max_rms_fraction", "square_side_max_m", "robust_rim_top_m",
         "robust_gap_sigmas", "robust_noise_sigmas", "robust_other_sigmas", "robust_kerb_min_m", "robust_kerb_max_m",
-        "robust_smooth_m", "robust_smooth_circle_rms_fraction",
+        "robust_smooth_m", "robust_smooth_circle_rms_fraction", "robust_ring_block_m",
     ]
     for name in positive:
         if getattr(cfg, name) <= 0:

@@ -182,9 +182,11 @@ def test_a_low_resolution_frame_gets_larger_cells_and_still_finds_the_cover():
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_near_flush_lid_seen_from_above_is_found_by_its_gap_walls(seed):
+def test_near_flush_lid_seen_from_above_is_found_by_its_gap_walls(seed, monkeypatch):
     """Straight down, the camera looks outwards across the gap: only its walls show, within cells."""
     from dataclasses import replace
+
+    from manholescan.methods import robust
 
     from manholescan.simulate import Camera, simulate_points
     from manholescan.simulate.catalogue import make_scene
@@ -199,8 +201,11 @@ def test_near_flush_lid_seen_from_above_is_found_by_its_gap_walls(seed):
     assert abs(result.height_m - truth["true_height_cm"] / 100) < 0.0015
     cover = next(o for o in result.objects if o.type == "manhole_cover")
     assert abs(cover.radius_m - truth["radius_m"]) / truth["radius_m"] < 0.02
-    # the map of cell means alone does not show this lid
-    assert run_robust(points, replace(CFG, robust_gap_sigmas=1e6)).anomaly_type != "manhole_cover"
+    # without the gap walls the map's trough ring still shows this lid; without both, nothing does
+    no_walls = replace(CFG, robust_gap_sigmas=1e6)
+    assert run_robust(points, no_walls).anomaly_type == "manhole_cover"
+    monkeypatch.setattr(robust, "_cover_from_gap_ring", lambda *args, **kwargs: None)
+    assert run_robust(points, no_walls).anomaly_type != "manhole_cover"
 
 
 def test_deep_point_cells_marks_a_wall_inside_cells_not_the_noise():
@@ -519,6 +524,24 @@ def test_box_mean_averages_the_seen_cells_and_marks_the_squares_mostly_seen():
     assert not averaged[1, 0] and mean[1, 0] == values[1, 0]  # 4 of 9 seen: the cell keeps its own value
 
 
+def test_trough_cells_marks_a_thin_trough_under_noise_and_only_where_judged():
+    from manholescan.segment.grid import trough_cells
+
+    rng = np.random.default_rng(0)
+    values = rng.normal(0, 0.002, (80, 80))
+    values[:, 40] -= 0.012  # a trough one cell wide, 6 noise sigmas deep
+    valid = np.ones(values.shape, dtype=bool)
+    allowed = np.zeros(values.shape, dtype=bool)
+    allowed[10:70, 10:70] = True
+    marked, judged = trough_cells(values, valid, allowed, 5, 3.0)
+    assert not (marked & ~judged).any() and not judged[:10].any()
+    assert marked[10:70, 40].mean() > 0.9  # the trough, where judged
+    assert (marked[10:70, 10:70].sum() - marked[10:70, 40].sum()) < 0.01 * 60 * 60  # noise: a 3 sigma tail
+    valid[:, 60:] = False  # a square at the edge of what is seen keeps too few cells: not judged
+    _, judged = trough_cells(values, valid, allowed, 5, 3.0)
+    assert not judged[:, 59].any() and judged[20, 50]
+
+
 def test_a_lid_found_on_the_smoothed_map_has_an_uncertainty_that_covers_its_error():
     """The smoothed cells of a window share their noise; the height's uncertainty still covers its error."""
     errors, uncertainties = [], []
@@ -542,3 +565,50 @@ def test_a_lid_at_the_largest_radius_is_a_cover_when_its_cell_circle_reads_a_cel
     cover = [o for o in result.objects if o.type == "manhole_cover"]
     assert result.anomaly_type == "manhole_cover" and cover, [(o.type, o.shape) for o in result.objects]
     assert abs(cover[0].radius_m / 0.448 - 1) < 0.01
+
+
+def _trough_ring_patch(seed, *, lid=True, box=False):
+    """A z-up road under ~1 cm of depth noise correlated over ~5 mm, with a flush 0.30 m lid whose 10 mm gap
+    is seen 3 cm deep over 200 degrees and not at all beyond (the camera does not look into it there); no cell,
+    and no run of points, is off the noise. ``box``: a 6 cm block on the road beside it as well."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(seed)
+    g = np.arange(-0.75, 0.75, 0.003)
+    x, y = np.meshgrid(g, g)
+    field = ndimage.gaussian_filter(rng.normal(0, 1, x.shape), 1.5)
+    z = field * 0.010 / field.std() + rng.normal(0, 0.002, x.shape)
+    x, y, z = x.ravel(), y.ravel(), z.ravel()
+    keep = np.ones(len(x), dtype=bool)
+    if lid:
+        r = np.hypot(x - 0.03, y + 0.02)
+        seen = np.degrees(np.arctan2(y + 0.02, x - 0.03)) % 360 < 200
+        gap = (r > 0.30) & (r <= 0.31)
+        z[gap & seen] -= 0.03
+        keep &= ~(gap & ~seen)
+    if box:
+        z[(np.abs(x + 0.55) < 0.08) & (np.abs(y - 0.55) < 0.08)] += 0.06
+    return cloud(x[keep], y[keep], z[keep])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_a_flush_lid_whose_gap_is_only_a_trough_under_the_noise_is_found_by_its_ring(seed):
+    """The lid-sized circle through the cells below their 5 cm neighbourhood (old code: `none` on seeds 0-3)."""
+    result = run_robust(_trough_ring_patch(seed), CFG, z_up=True)
+    cover = [o for o in result.objects if o.type == "manhole_cover" and o.shape == "circle"]
+    assert result.anomaly_type == "manhole_cover" and cover, [(o.type, o.shape) for o in result.objects]
+    assert abs(cover[0].radius_m / 0.30 - 1) < 0.03
+    assert np.hypot(*(cover[0].centre[:2] - (0.03, -0.02))) < 0.015  # a 200 degree rim under 1 cm of noise
+    assert result.status == "normal" and result.height_m < 0.004
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_the_same_noise_without_the_trough_ring_gives_no_cover(seed):
+    result = run_robust(_trough_ring_patch(seed, lid=False), CFG, z_up=True)
+    assert result.anomaly_type == "none" and result.status == "normal", [(o.type, o.height_m) for o in result.objects]
+
+
+def test_a_real_object_in_the_frame_keeps_the_ring_proposal_out_and_decides():
+    """The ring is weak evidence: beside a 6 cm block the frame is the block's (abnormal), not a flush cover's."""
+    result = run_robust(_trough_ring_patch(0, box=True), CFG, z_up=True)
+    assert result.status == "abnormal" and result.anomaly_type == "other", [(o.type, o.height_m) for o in result.objects]

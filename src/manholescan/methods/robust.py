@@ -20,12 +20,13 @@ from ..config import Config
 from ..detect.kerb import kerb_step
 from ..detect.rim import (PointHeights, edge_midpoints, occluded_sectors, refine_circle_on_points,
                           rim_coverage_deg)
+from ..detect.ring import block_any, strongest_ring
 from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.planes import LocalPlane, fit_height_plane
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
 from ..segment.cells import EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, seen_near
 from ..segment.grid import (HeightGrid, box_mean, cell_scatter, cell_std, deep_point_cells, fill_holes,
-                            height_grid, local_noise, without_points)
+                            height_grid, local_noise, trough_cells, without_points)
 from ..segment.plane import require_road
 from .result import FoundObject, MethodResult, Stopwatch
 
@@ -364,6 +365,49 @@ def _cover_from_gap_walls(grid: HeightGrid, height: np.ndarray, h: np.ndarray, n
     return None
 
 
+def _cover_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, cfg: Config,
+                         points: PointHeights | None) -> Region | None:
+    """A near-flush lid found by its gap ring alone: the lid-sized circle through the most trough cells.
+
+    Under depth noise that hides a gap's wall points and keeps its cells under the thresholds, the gap
+    still runs round the lid as a thin trough: cells more than ``robust_noise_sigmas`` robust sigmas below
+    the mean of their ``robust_smooth_m`` square (seen nearly all round: a square at a hole's edge or the
+    view's keeps too few cells to judge by, and the view's edge is no trough). The circle is the Hough
+    transform's strongest (``detect.ring``) over blocks of ``robust_ring_block_m``. It is only a proposal:
+    the disk inside its trough cells is measured as a lid, as a gap-wall lid is, and kept only if it
+    measures as a cover, with its centre in view and half its disk seen (a circle through scattered
+    trough cells at the view's edge is the noise's).
+    """
+    window = max(3, int(round(cfg.robust_smooth_m / grid.cell_m)) | 1)
+    seen = fill_holes(grid.valid)
+    # not within a square's width of the view's edge: the view's edge is no trough
+    inner = ndimage.binary_erosion(seen, disk(window))
+    marked, judged = trough_cells(height, grid.valid, inner, window, cfg.robust_noise_sigmas)
+    if judged.sum() < 400:
+        return None
+    # blocks of about robust_ring_block_m: a trough one cell wide stays whole in them, at a fraction of the cost
+    b = max(1, int(round(cfg.robust_ring_block_m / grid.cell_m)))
+    step = b * grid.cell_m
+    radii = np.arange(cfg.robust_cover_radius_min_m, cfg.cover_radius_max_m + step, step) / step
+    vote = strongest_ring(block_any(marked, b), block_any(judged, b), radii)
+    if vote is None:
+        return None
+    centre = grid.origin + (vote.centre_ij + 0.5) * step
+    centre_ij = grid.cells_of(centre[None])[0]
+    if not ((centre_ij >= 0).all() and (centre_ij < np.array(seen.shape)).all() and seen[tuple(centre_ij)]):
+        return None
+    ij = np.argwhere(marked)
+    # the trough cells within the vote's band (a block) of its circle, and half a cell
+    off = np.abs(np.linalg.norm(grid.centres(ij) - centre, axis=1) - vote.radius_cells * step)
+    comp = np.zeros_like(marked)
+    comp[tuple(ij[off <= step + 0.5 * grid.cell_m].T)] = True
+    inside = _disk_inside_arc(grid, comp, cfg)
+    if inside is None or seen[inside].mean() < 0.5:
+        return None
+    region = _measure_region(grid, height, inside, big & ~inside, cfg, points, comp)
+    return region if region is not None and region.obj.type == "manhole_cover" else None
+
+
 def _min_lid_hull_cells(grid: HeightGrid, cfg: Config) -> float:
     """A quarter of the smallest lid, in cells: a region (or pair) whose convex hull is smaller cannot hold a lid."""
     return 0.25 * np.pi * cfg.robust_cover_radius_min_m**2 / grid.cell_m**2
@@ -633,6 +677,10 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
                 regions = _with_cover(regions, low)
         if not any(r.obj.type == "manhole_cover" for r in regions):
             flush = _cover_from_gap_walls(grid, height, h, near, big, cfg, points)
+            # a lid whose gap is only a trough under the noise: proposed by its ring alone, so not where
+            # the frame holds a real object (the ring's evidence is weak; an object's outline is a trough too)
+            if flush is None and all(r.obj.within_noise for r in regions):
+                flush = _cover_from_gap_ring(grid, height, big, cfg, points)
             if flush is not None:
                 regions = _with_cover(regions, flush)
         for region in regions:

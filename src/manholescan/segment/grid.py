@@ -168,6 +168,24 @@ def cell_scatter(values: np.ndarray, valid: np.ndarray, member: np.ndarray, *, w
     return 1.4826 * mad / float(np.sqrt(1.0 - 1.0 / window**2))
 
 
+def trough_cells(values: np.ndarray, valid: np.ndarray, allowed: np.ndarray, window: int,
+                 sigmas: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cells more than ``sigmas`` robust sigmas below the mean of their ``window`` square, and the cells judged.
+
+    A cell is judged where it is ``allowed`` and its square is seen nearly all round (90 %: at a hole's or
+    the view's edge a square keeps too few cells to judge by). The sigma is that of every 4th judged
+    cell's depth below its square's mean.
+    """
+    mean, averaged = box_mean(values, valid, window, min_share=0.9)
+    judged = averaged & allowed
+    below = np.where(judged, mean - values, 0.0)
+    sample = below[judged][::4]
+    if len(sample) == 0:
+        return np.zeros_like(judged), judged
+    sigma = 1.4826 * float(np.median(np.abs(sample - np.median(sample))))
+    return judged & (below > sigmas * sigma), judged
+
+
 def deep_point_cells(grid: HeightGrid, height: np.ndarray, member: np.ndarray, limit: np.ndarray,
                      std: np.ndarray, *, min_points: int = 2) -> np.ndarray:
     """Cells holding at least ``min_points`` member points more than ``limit`` (per cell, metres) below their cell's mean.

@@ -1,0 +1,75 @@
+"""A lid's gap ring on a height map: the circle of a lid's radius that runs through the most marked cells."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import fft
+
+
+@dataclass(frozen=True)
+class RingVote:
+    """The strongest circle of a vote: centre (row, column, in cells, fractional), radius in cells, and its band.
+
+    ``share`` is the fraction of the seen cells within one cell of the circle that are marked, ``seen``
+    how many seen cells that band holds, ``excess`` how far its marked count stands above chance (the
+    marked share of the whole map) in binomial sigmas.
+    """
+
+    centre_ij: np.ndarray
+    radius_cells: float
+    share: float
+    seen: int
+    excess: float
+
+
+def block_any(mask: np.ndarray, block: int) -> np.ndarray:
+    """The mask in ``block`` x ``block`` blocks of cells (padded at the far edges): a block is set if any of its cells is."""
+    n = -(-np.array(mask.shape) // block)
+    padded = np.pad(mask, ((0, block * n[0] - mask.shape[0]), (0, block * n[1] - mask.shape[1])))
+    return padded.reshape(n[0], block, n[1], block).any(axis=(1, 3))
+
+
+def ring_kernel(radius_cells: float, *, half_width_cells: float = 1.0) -> np.ndarray:
+    """The cells of a square array whose centres lie within ``half_width_cells`` of a circle of ``radius_cells``."""
+    r = int(np.ceil(radius_cells + half_width_cells))
+    y, x = np.ogrid[-r : r + 1, -r : r + 1]
+    return (np.abs(np.hypot(x, y) - radius_cells) <= half_width_cells).astype(np.float64)
+
+
+def strongest_ring(marked: np.ndarray, seen: np.ndarray, radii_cells: np.ndarray, *,
+                   min_seen_share: float = 0.3) -> RingVote | None:
+    """A circle Hough transform: the circle (any centre, one of ``radii_cells``) whose band stands most above chance.
+
+    For each radius, the marked and the seen cells in the band around every cell are one FFT convolution
+    each of the mask with the ring's kernel. A circle counts where at least ``min_seen_share`` of its band
+    is seen (a lid at the view's edge); its score is the excess of its marked count over the map's marked
+    share, in binomial sigmas, so a long arc of a lid's gap outranks a short one of the same share. None
+    when nothing is marked or no circle is seen enough.
+    """
+    if not marked.any() or len(radii_cells) == 0:
+        return None
+    p0 = float(marked.sum()) / max(1, int(seen.sum()))
+    reach = int(np.ceil(max(radii_cells) + 1.0))
+    shape = tuple(fft.next_fast_len(n + 2 * reach + 1, real=True) for n in marked.shape)
+    f_marked = fft.rfft2(marked.astype(np.float64), shape)
+    f_seen = fft.rfft2(seen.astype(np.float64), shape)
+    best: RingVote | None = None
+    for radius in radii_cells:
+        kernel = ring_kernel(float(radius))
+        k = kernel.shape[0] // 2
+        f_kernel = fft.rfft2(kernel, shape)
+        crop = (slice(k, k + marked.shape[0]), slice(k, k + marked.shape[1]))
+        votes = fft.irfft2(f_marked * f_kernel, shape)[crop]
+        band = fft.irfft2(f_seen * f_kernel, shape)[crop]
+        enough = band >= min_seen_share * kernel.sum()
+        if not enough.any():
+            continue
+        expected = p0 * np.maximum(band, 1.0)
+        excess = np.where(enough, (votes - expected) / np.sqrt(expected), -np.inf)
+        at = np.unravel_index(int(np.argmax(excess)), excess.shape)
+        if best is None or excess[at] > best.excess:
+            best = RingVote(np.array(at, dtype=np.float64), float(radius), float(votes[at] / max(band[at], 1.0)),
+                            int(round(band[at])), float(excess[at]))
+    return best

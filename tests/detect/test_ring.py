@@ -1,0 +1,60 @@
+"""The gap-ring Hough transform (detect.ring) on exact masks."""
+
+import numpy as np
+
+from manholescan.detect.ring import ring_kernel, strongest_ring
+
+
+def _arc(shape, centre, radius, start_deg, end_deg):
+    mask = np.zeros(shape, dtype=bool)
+    for a in np.radians(np.arange(start_deg, end_deg, 0.5)):
+        mask[int(round(centre[0] + radius * np.cos(a))), int(round(centre[1] + radius * np.sin(a)))] = True
+    return mask
+
+
+def test_ring_kernel_is_the_band_within_a_cell_of_the_circle():
+    k = ring_kernel(10.0)
+    assert k.shape == (23, 23)
+    assert k[11, 11 + 10] == 1 and k[11, 11 + 9] == 1 and k[11, 11 + 11] == 1
+    assert k[11, 11] == 0 and k[11, 11 + 8] == 0
+    assert k.sum() == np.count_nonzero(np.abs(np.hypot(*np.mgrid[-11:12, -11:12]) - 10.0) <= 1.0)
+
+
+def test_an_arc_among_scattered_marks_gives_its_centre_and_radius():
+    rng = np.random.default_rng(0)
+    shape = (90, 110)
+    marked = _arc(shape, (40.0, 57.0), 18.0, 20, 230) | (rng.random(shape) < 0.02)
+    vote = strongest_ring(marked, np.ones(shape, dtype=bool), np.arange(10.0, 25.0))
+    assert vote is not None
+    assert np.hypot(*(vote.centre_ij - (40.0, 57.0))) <= 1.0 and vote.radius_cells == 18.0
+    assert vote.share > 0.3 and vote.excess > 10
+
+
+def test_a_long_arc_outranks_a_short_one_of_the_same_share():
+    shape = (120, 120)
+    seen = np.ones(shape, dtype=bool)
+    short = _arc(shape, (30.0, 30.0), 15.0, 0, 90)
+    long_arc = _arc(shape, (80.0, 80.0), 25.0, 0, 90)  # the same quarter of a larger circle: more cells
+    vote = strongest_ring(short | long_arc, seen, np.array([15.0, 25.0]))
+    assert vote.radius_cells == 25.0 and np.hypot(*(vote.centre_ij - (80.0, 80.0))) <= 1.0
+
+
+def test_nothing_marked_or_nothing_seen_enough_gives_none():
+    shape = (60, 60)
+    assert strongest_ring(np.zeros(shape, dtype=bool), np.ones(shape, dtype=bool), np.array([10.0])) is None
+    marked = _arc(shape, (30.0, 30.0), 10.0, 0, 360)
+    seen = np.zeros(shape, dtype=bool)
+    seen[:3] = True  # a sliver of the map: no circle has 30 % of its band seen
+    assert strongest_ring(marked, seen, np.array([10.0])) is None
+
+
+def test_block_any_keeps_a_one_cell_line_whole_and_pads_the_far_edges():
+    from manholescan.detect.ring import block_any
+
+    mask = np.zeros((7, 9), dtype=bool)
+    mask[3, :] = True  # a line one cell wide
+    mask[6, 8] = True  # the far corner, in a padded block
+    blocks = block_any(mask, 2)
+    assert blocks.shape == (4, 5)
+    assert blocks[1].all() and blocks[3, 4]
+    assert blocks.sum() == 5 + 1
