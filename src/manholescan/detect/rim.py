@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._stats import robust_sigma
 from ..measure.planes import LocalPlane
 from ..segment.cells import disk_cells
 from ..segment.grid import HeightGrid
@@ -111,8 +112,7 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     # sensor) a fixed 1 cm let noise end sectors inside the lid (7-9 mm noise: diameters 2-3 % small)
     inside_points = signed[r < circle.radius_m - inward_m - 0.008]
     if noise_sigmas > 0 and len(inside_points) >= 30:
-        sigma = 1.4826 * float(np.median(np.abs(inside_points - np.median(inside_points))))
-        tolerance_m = max(tolerance_m, noise_sigmas * sigma)
+        tolerance_m = max(tolerance_m, noise_sigmas * robust_sigma(inside_points))
     lid = deviation <= tolerance_m
     sector = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
     bins = np.arange(circle.radius_m - band_m - inward_m, circle.radius_m + band_m + bin_m, bin_m)

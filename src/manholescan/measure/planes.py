@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._stats import robust_sigma
+
 
 @dataclass(frozen=True)
 class LocalPlane:
@@ -51,6 +53,6 @@ def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, round
         sigma = float(np.sqrt(np.average(residual[keep] ** 2, weights=weight[keep])))
         plane = LocalPlane(coef, sigma, int(keep.sum()), origin)
         middle = float(np.median(residual[keep]))
-        spread = 1.4826 * float(np.median(np.abs(residual[keep] - middle)))
+        spread = robust_sigma(residual[keep])
         keep = np.abs(residual - middle) <= max(2.5 * spread, 0.002)
     return plane

@@ -16,6 +16,7 @@ from scipy import ndimage
 
 from .. import labels as L
 from .._checks import check_points
+from .._stats import robust_sigma
 from ..config import Config
 from ..detect.kerb import kerb_step
 from ..detect.rim import (PointHeights, edge_midpoints, occluded_sectors, refine_circle_on_points,
@@ -378,13 +379,11 @@ def _cover_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, 
     measures as a cover, with its centre in view and half its disk seen (a circle through scattered
     trough cells at the view's edge is the noise's).
     """
-    window = max(3, int(round(cfg.robust_smooth_m / grid.cell_m)) | 1)
+    window = _smooth_window(grid, cfg)
     seen = fill_holes(grid.valid)
     # not within a square's width of the view's edge: the view's edge is no trough
     inner = ndimage.binary_erosion(seen, disk(window))
     marked, judged = trough_cells(height, grid.valid, inner, window, cfg.robust_noise_sigmas)
-    if judged.sum() < 400:
-        return None
     # blocks of about robust_ring_block_m: a trough one cell wide stays whole in them, at a fraction of the cost
     b = max(1, int(round(cfg.robust_ring_block_m / grid.cell_m)))
     step = b * grid.cell_m
@@ -406,6 +405,11 @@ def _cover_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, 
         return None
     region = _measure_region(grid, height, inside, big & ~inside, cfg, points, comp)
     return region if region is not None and region.obj.type == "manhole_cover" else None
+
+
+def _smooth_window(grid: HeightGrid, cfg: Config) -> int:
+    """The odd side, in cells (3 or more), of the ``robust_smooth_m`` square."""
+    return max(3, int(round(cfg.robust_smooth_m / grid.cell_m)) | 1)
 
 
 def _min_lid_hull_cells(grid: HeightGrid, cfg: Config) -> float:
@@ -557,7 +561,7 @@ def _cover_on_the_smoothed_map(grid: HeightGrid, height: np.ndarray, band: np.nd
     so a 1 cm lid that no cell shows stands out of the smoothed map. Its outline there is blurred: the
     circle may wobble by more (``robust_smooth_circle_rms_fraction``), and the rim is refined on the points.
     """
-    window = max(3, int(round(cfg.robust_smooth_m / grid.cell_m)) | 1)
+    window = _smooth_window(grid, cfg)
     smooth, averaged = box_mean(height, grid.valid, window)
     # the smoothed map's noise, on cells whose square is mostly seen (at the view's edge a square holds
     # fewer cells and keeps more of their noise)
@@ -600,7 +604,7 @@ def border_road(grid: HeightGrid, height: np.ndarray, band: np.ndarray, cfg: Con
     if plane is None:
         return None, 0.0
     residual = xyz[:, 2] - plane.at(xyz[:, :2])
-    return plane, 1.4826 * float(np.median(np.abs(residual - np.median(residual))))
+    return plane, robust_sigma(residual)
 
 
 def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> MethodResult:

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from .._stats import robust_sigma
+
 
 @dataclass(frozen=True)
 class HeightGrid:
@@ -163,9 +165,7 @@ def cell_scatter(values: np.ndarray, valid: np.ndarray, member: np.ndarray, *, w
     use = member & half_seen
     if not use.any():
         return 0.0
-    deviation = values[use] - mean[use]
-    mad = float(np.median(np.abs(deviation - np.median(deviation))))
-    return 1.4826 * mad / float(np.sqrt(1.0 - 1.0 / window**2))
+    return robust_sigma(values[use] - mean[use]) / float(np.sqrt(1.0 - 1.0 / window**2))
 
 
 def trough_cells(values: np.ndarray, valid: np.ndarray, allowed: np.ndarray, window: int,
@@ -174,16 +174,14 @@ def trough_cells(values: np.ndarray, valid: np.ndarray, allowed: np.ndarray, win
 
     A cell is judged where it is ``allowed`` and its square is seen nearly all round (90 %: at a hole's or
     the view's edge a square keeps too few cells to judge by). The sigma is that of every 4th judged
-    cell's depth below its square's mean.
+    cell's depth below its square's mean; under 400 judged cells nothing is marked.
     """
     mean, averaged = box_mean(values, valid, window, min_share=0.9)
     judged = averaged & allowed
-    below = np.where(judged, mean - values, 0.0)
-    sample = below[judged][::4]
-    if len(sample) == 0:
+    if judged.sum() < 400:
         return np.zeros_like(judged), judged
-    sigma = 1.4826 * float(np.median(np.abs(sample - np.median(sample))))
-    return judged & (below > sigmas * sigma), judged
+    below = np.where(judged, mean - values, 0.0)
+    return judged & (below > sigmas * robust_sigma(below[judged][::4])), judged
 
 
 def deep_point_cells(grid: HeightGrid, height: np.ndarray, member: np.ndarray, limit: np.ndarray,
