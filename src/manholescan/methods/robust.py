@@ -272,6 +272,13 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     # the road's noise around the object: its ring's residual, or the frame's border noise if larger (the
     # ring leaves out the other regions, which on a noisy road are the noise's own highest blobs)
     noise = max(road.sigma_m, 0.0 if points is None else points.noise_m)
+    # and the road's noise right beside the object: depth noise grows with range and grazing incidence,
+    # and at the view's far edge the ring (and the border band) hold nearer, quieter road than the spot;
+    # other regions beside it count (on a noisy road they are its noise's own blobs; the MAD ignores a
+    # real object's share of the band)
+    beside = inner & ~filled & valid
+    if beside.sum() >= 20:
+        noise = max(noise, robust_sigma(local[beside]))
     obj = FoundObject(
         index=np.zeros(0, dtype=np.int64), type="other", height_m=max(0.0, highest) + max(0.0, -lowest),
         highest_m=highest, lowest_m=lowest,
