@@ -58,3 +58,35 @@ def test_block_any_keeps_a_one_cell_line_whole_and_pads_the_far_edges():
     assert blocks.shape == (4, 5)
     assert blocks[1].all() and blocks[3, 4]
     assert blocks.sum() == 5 + 1
+
+
+def test_square_band_offsets_are_the_cells_within_a_cell_of_the_outline():
+    from manholescan.detect.ring import square_band_offsets
+
+    band = {tuple(o) for o in square_band_offsets(10.0, 0.0).tolist()}
+    assert (10, 0) in band and (9, 3) in band and (11, -4) in band and (10, 10) in band  # sides and a corner
+    assert (0, 0) not in band and (8, 0) not in band and (12, 0) not in band and (11, 11) not in band
+    turned = {tuple(o) for o in square_band_offsets(10.0, np.pi / 4).tolist()}
+    assert (7, 7) in turned and (10, 0) not in turned  # a side's middle at 45 degrees; the old side's is inside
+
+
+def test_a_square_trough_outvotes_the_circle_through_its_sides_middles():
+    from manholescan.detect.ring import square_band_offsets, strongest_square
+
+    rng = np.random.default_rng(0)
+    shape = (60, 70)
+    marked = np.zeros(shape, dtype=bool)
+    cells = np.array([30, 35]) + square_band_offsets(14.0, np.radians(21.0), half_width_cells=0.5)
+    marked[cells[:, 0], cells[:, 1]] = True
+    marked |= rng.random(shape) < 0.05
+    seen = np.ones(shape, dtype=bool)
+    ring = strongest_ring(marked, seen, np.arange(10.0, 22.0))
+    square = strongest_square(marked, seen, ring.centre_ij, np.arange(10.0, 20.0))
+    assert square.excess > 1.5 * ring.excess
+    assert square.half_side_cells == 14.0 and abs(np.degrees(square.angle_rad) - 21.0) <= 1.5
+    assert np.hypot(*(square.centre_ij - (30, 35))) <= 1.0
+    # a circle's trough: no square stands above the circle
+    circle = _arc(shape, (30.0, 35.0), 15.0, 0, 360) | (rng.random(shape) < 0.05)
+    ring = strongest_ring(circle, seen, np.arange(10.0, 22.0))
+    square = strongest_square(circle, seen, ring.centre_ij, np.arange(10.0, 20.0))
+    assert square.excess < ring.excess

@@ -567,10 +567,8 @@ def test_a_lid_at_the_largest_radius_is_a_cover_when_its_cell_circle_reads_a_cel
     assert abs(cover[0].radius_m / 0.448 - 1) < 0.01
 
 
-def _trough_ring_patch(seed, *, lid=True, box=False):
-    """A z-up road under ~1 cm of depth noise correlated over ~5 mm, with a flush 0.30 m lid whose 10 mm gap
-    is seen 3 cm deep over 200 degrees and not at all beyond (the camera does not look into it there); no cell,
-    and no run of points, is off the noise. ``box``: a 6 cm block on the road beside it as well."""
+def _trough_noise_road(seed):
+    """A z-up road patch under ~1 cm of depth noise correlated over ~5 mm (x, y, z, 3 mm spacing)."""
     from scipy import ndimage
 
     rng = np.random.default_rng(seed)
@@ -578,7 +576,14 @@ def _trough_ring_patch(seed, *, lid=True, box=False):
     x, y = np.meshgrid(g, g)
     field = ndimage.gaussian_filter(rng.normal(0, 1, x.shape), 1.5)
     z = field * 0.010 / field.std() + rng.normal(0, 0.002, x.shape)
-    x, y, z = x.ravel(), y.ravel(), z.ravel()
+    return x.ravel(), y.ravel(), z.ravel()
+
+
+def _trough_ring_patch(seed, *, lid=True, box=False):
+    """A z-up road under ~1 cm of depth noise correlated over ~5 mm, with a flush 0.30 m lid whose 10 mm gap
+    is seen 3 cm deep over 200 degrees and not at all beyond (the camera does not look into it there); no cell,
+    and no run of points, is off the noise. ``box``: a 6 cm block on the road beside it as well."""
+    x, y, z = _trough_noise_road(seed)
     keep = np.ones(len(x), dtype=bool)
     if lid:
         r = np.hypot(x - 0.03, y + 0.02)
@@ -599,6 +604,30 @@ def test_a_flush_lid_whose_gap_is_only_a_trough_under_the_noise_is_found_by_its_
     assert result.anomaly_type == "manhole_cover" and cover, [(o.type, o.shape) for o in result.objects]
     assert abs(cover[0].radius_m / 0.30 - 1) < 0.03
     assert np.hypot(*(cover[0].centre[:2] - (0.03, -0.02))) < 0.015  # a 200 degree rim under 1 cm of noise
+    assert result.status == "normal" and result.height_m < 0.004
+
+
+def _square_trough_patch(seed, *, half=0.30, angle_deg=20.0):
+    """The road of ``_trough_ring_patch`` with a flush 0.60 m square lid turned by 20 degrees, whose 10 mm
+    gap is seen 3 cm deep all round: a square trough, no cell and no run of points off the noise."""
+    x, y, z = _trough_noise_road(seed)
+    c, s = np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))
+    u, v = (x - 0.03) * c + (y + 0.02) * s, -(x - 0.03) * s + (y + 0.02) * c
+    edge = np.maximum(np.abs(u), np.abs(v))
+    z[(edge > half) & (edge <= half + 0.01)] -= 0.03
+    return cloud(x, y, z)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+def test_a_flush_square_lid_found_by_its_gap_ring_is_reported_as_a_square(seed):
+    """The circle vote finds a square trough as the circle through its sides' middles; a square vote over
+    the same trough cells stands well above it, and the lid is measured as a square (old code: a circle of
+    0.31 m radius on seeds 1-4; on seed 0 neither is found)."""
+    result = run_robust(_square_trough_patch(seed), CFG, z_up=True)
+    cover = [o for o in result.objects if o.type == "manhole_cover"]
+    assert cover and cover[0].shape == "square", [(o.type, o.shape) for o in result.objects]
+    assert abs(cover[0].side_m / 0.60 - 1) < 0.03  # the gap's middle, 5 mm beyond the lid, on 2 cm blocks
+    assert np.hypot(*(cover[0].centre[:2] - (0.03, -0.02))) < 0.015
     assert result.status == "normal" and result.height_m < 0.004
 
 

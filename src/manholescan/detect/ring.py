@@ -73,3 +73,66 @@ def strongest_ring(marked: np.ndarray, seen: np.ndarray, radii_cells: np.ndarray
             best = RingVote(np.array(at, dtype=np.float64), float(radius), float(votes[at] / max(band[at], 1.0)),
                             int(round(band[at])), float(excess[at]))
     return best
+
+
+@dataclass(frozen=True)
+class SquareVote:
+    """The strongest square outline near a point: centre (row, column, in cells), half side in cells, angle, and its band.
+
+    ``share``, ``seen`` and ``excess`` as in ``RingVote``, over the cells within one cell of the outline.
+    """
+
+    centre_ij: np.ndarray
+    half_side_cells: float
+    angle_rad: float
+    share: float
+    seen: int
+    excess: float
+
+
+def square_band_offsets(half_side_cells: float, angle_rad: float, *, half_width_cells: float = 1.0) -> np.ndarray:
+    """Integer offsets (K, 2) of the cells whose centres lie within ``half_width_cells`` of a square's outline.
+
+    The square is centred on the origin, its sides ``2 half_side_cells`` long and turned by ``angle_rad``.
+    """
+    r = int(np.ceil((half_side_cells + half_width_cells) * np.sqrt(2.0)))
+    ii, jj = np.mgrid[-r : r + 1, -r : r + 1]
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    u, v = np.abs(c * ii + s * jj), np.abs(-s * ii + c * jj)
+    # distance to the outline: inside, to the nearest side; outside, to the square
+    inside = np.minimum(half_side_cells - u, half_side_cells - v)
+    outside = np.hypot(np.maximum(u - half_side_cells, 0.0), np.maximum(v - half_side_cells, 0.0))
+    distance = np.where((u <= half_side_cells) & (v <= half_side_cells), inside, outside)
+    return np.argwhere(distance <= half_width_cells) - r
+
+
+def strongest_square(marked: np.ndarray, seen: np.ndarray, centre_ij: np.ndarray, half_sides_cells: np.ndarray, *,
+                     reach_cells: int = 2, angles: int = 30, min_seen_share: float = 0.3) -> SquareVote | None:
+    """The square outline (centre within ``reach_cells`` of ``centre_ij``, any angle, one of the half sides)
+    whose band stands most above chance, scored as ``strongest_ring`` scores a circle.
+
+    A square lid's gap is a square trough: a circle's vote finds it as the circle through the middles of
+    its sides, and this asks whether a square through the same trough explains more of it.
+    """
+    if not marked.any() or len(half_sides_cells) == 0:
+        return None
+    p0 = float(marked.sum()) / max(1, int(seen.sum()))
+    shape = np.array(marked.shape)
+    base = np.round(np.asarray(centre_ij, dtype=np.float64)).astype(np.int64)
+    shifts = np.argwhere(np.ones((2 * reach_cells + 1,) * 2, dtype=bool)) - reach_cells
+    best: SquareVote | None = None
+    for half in half_sides_cells:
+        for angle in np.arange(angles) * (0.5 * np.pi / angles):
+            band = square_band_offsets(float(half), float(angle))
+            cells = base + shifts[:, None, :] + band[None, :, :]  # (shifts, K, 2)
+            inside = ((cells >= 0) & (cells < shape)).all(axis=2)
+            at = np.where(inside[..., None], cells, 0)
+            votes = np.where(inside, marked[at[..., 0], at[..., 1]], False).sum(axis=1)
+            looked = np.where(inside, seen[at[..., 0], at[..., 1]], False).sum(axis=1)
+            expected = p0 * np.maximum(looked, 1.0)
+            excess = np.where(looked >= min_seen_share * len(band), (votes - expected) / np.sqrt(expected), -np.inf)
+            k = int(np.argmax(excess))
+            if np.isfinite(excess[k]) and (best is None or excess[k] > best.excess):
+                best = SquareVote((base + shifts[k]).astype(np.float64), float(half), float(angle),
+                                  float(votes[k] / max(looked[k], 1)), int(looked[k]), float(excess[k]))
+    return best

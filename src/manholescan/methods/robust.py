@@ -21,7 +21,7 @@ from ..config import Config
 from ..detect.kerb import kerb_step
 from ..detect.rim import (PointHeights, edge_midpoints, occluded_sectors, refine_circle_on_points,
                           rim_coverage_deg)
-from ..detect.ring import block_any, strongest_ring
+from ..detect.ring import block_any, strongest_ring, strongest_square
 from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.planes import LocalPlane, fit_height_plane
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
@@ -408,10 +408,70 @@ def _cover_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, 
     comp = np.zeros_like(marked)
     comp[tuple(ij[off <= step + 0.5 * grid.cell_m].T)] = True
     inside = _disk_inside_arc(grid, comp, cfg)
-    if inside is None or seen[inside].mean() < 0.5:
+    region = None
+    if inside is not None and seen[inside].mean() >= 0.5:
+        region = _measure_region(grid, height, inside, big & ~inside, cfg, points, comp)
+    circle = region if region is not None and region.obj.type == "manhole_cover" else None
+    if circle is not None:  # a lid found: is its ring a square's? (only then: a square vote fits noise more freely)
+        square = _square_from_gap_ring(grid, height, big, cfg, points, marked, judged, vote, b, seen)
+        if square is not None:
+            return square
+    return circle
+
+
+def _square_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, cfg: Config,
+                          points: PointHeights | None, marked: np.ndarray, judged: np.ndarray, vote, b: int,
+                          seen: np.ndarray) -> Region | None:
+    """A square lid whose gap ring the circle vote found as the circle through its sides' middles.
+
+    The square outlines near the vote's centre, half sides of about its radius, any angle
+    (``detect.ring.strongest_square``), are scored over the same blocks; a square whose band stands well
+    above the circle's (``1.25 x``) is measured as a lid, as the circle's disk is, and kept if it
+    measures as a square cover.
+    """
+    step = b * grid.cell_m
+    halves = np.arange(vote.radius_cells - 2.0, vote.radius_cells + 1.5)
+    halves = halves[(halves * step >= 0.5 * cfg.square_side_min_m) & (halves * step <= 0.5 * cfg.square_side_max_m)]
+    sq = strongest_square(block_any(marked, b), block_any(judged, b), vote.centre_ij, halves)
+    if sq is None or sq.excess < 1.25 * vote.excess:
+        return None
+    centre = grid.origin + (sq.centre_ij + 0.5) * step
+    axes = np.array([[np.cos(sq.angle_rad), np.sin(sq.angle_rad)], [-np.sin(sq.angle_rad), np.cos(sq.angle_rad)]])
+    half = sq.half_side_cells * step
+    ij = np.argwhere(marked)
+    uv = (grid.centres(ij) - centre) @ axes.T  # along and across the square's sides
+    a = np.abs(uv)
+    off = np.where((a <= half).all(axis=1), half - a.max(axis=1), np.hypot(*np.maximum(a - half, 0.0).T))
+    near = off <= step + 0.5 * grid.cell_m
+    comp = np.zeros_like(marked)
+    comp[tuple(ij[near].T)] = True
+    # each side where its trough cells' middle is (the vote's outline is on blocks of robust_ring_block_m);
+    # a side whose gap the camera does not look into keeps the vote's
+    uv = uv[near]
+    side = np.argmax(np.abs(uv), axis=1)  # 0: a side across u, 1: across v
+    lo, hi = np.full(2, -half), np.full(2, half)
+    for k in (0, 1):
+        neg, pos = uv[(side == k) & (uv[:, k] < 0), k], uv[(side == k) & (uv[:, k] > 0), k]
+        if len(neg) >= 5:
+            lo[k] = np.median(neg)
+        if len(pos) >= 5:
+            hi[k] = np.median(pos)
+    box = np.array([[hi[0], hi[1]], [hi[0], lo[1]], [lo[0], lo[1]], [lo[0], hi[1]]])
+    corners = centre + box @ axes
+    # the gap: the trough cells along those sides (the band of the vote was a block wide each way)
+    mid, half_sides = 0.5 * (hi + lo), 0.5 * (hi - lo)
+    a = np.abs(((grid.centres(ij) - centre) @ axes.T) - mid)
+    off = np.where((a <= half_sides).all(axis=1), (half_sides - a).min(axis=1),
+                   np.hypot(*np.maximum(a - half_sides, 0.0).T))
+    comp = np.zeros_like(marked)
+    comp[tuple(ij[off <= 1.5 * grid.cell_m].T)] = True
+    inside = polygon_cells(grid, corners) | comp
+    if seen[inside].mean() < 0.5:
         return None
     region = _measure_region(grid, height, inside, big & ~inside, cfg, points, comp)
-    return region if region is not None and region.obj.type == "manhole_cover" else None
+    if region is None or region.obj.type != "manhole_cover" or region.obj.shape != "square":
+        return None
+    return region
 
 
 def _smooth_window(grid: HeightGrid, cfg: Config) -> int:
