@@ -34,7 +34,7 @@ def generalisation():
 # times the noise of the road right beside it (9.9-22 mm). Before that noise counted, each read abnormal.
 @pytest.mark.parametrize(("seed", "index"), [(123, 101), (99, 94), (99, 59)])
 def test_a_blob_of_the_far_edges_noise_does_not_decide(generalisation, seed, index):
-    kind, camera, scene, s = generalisation.scene_setup(index, seed)
+    _kind, camera, scene, s = generalisation.scene_setup(index, seed)
     points, _ = generalisation.render(scene, camera, s)
     result = run_robust(points, Config())
     deciding = [(o.type, round(o.height_m, 4), round(o.noise_m, 4)) for o in result.objects
