@@ -98,12 +98,19 @@ def square_band_offsets(half_side_cells: float, angle_rad: float, *, half_width_
     r = int(np.ceil((half_side_cells + half_width_cells) * np.sqrt(2.0)))
     ii, jj = np.mgrid[-r : r + 1, -r : r + 1]
     c, s = np.cos(angle_rad), np.sin(angle_rad)
-    u, v = np.abs(c * ii + s * jj), np.abs(-s * ii + c * jj)
-    # distance to the outline: inside, to the nearest side; outside, to the square
-    inside = np.minimum(half_side_cells - u, half_side_cells - v)
-    outside = np.hypot(np.maximum(u - half_side_cells, 0.0), np.maximum(v - half_side_cells, 0.0))
-    distance = np.where((u <= half_side_cells) & (v <= half_side_cells), inside, outside)
-    return np.argwhere(distance <= half_width_cells) - r
+    uv = np.stack([c * ii + s * jj, -s * ii + c * jj], axis=-1)
+    return np.argwhere(outline_distance(uv, np.array([half_side_cells, half_side_cells])) <= half_width_cells) - r
+
+
+def outline_distance(uv: np.ndarray, half_sides: np.ndarray) -> np.ndarray:
+    """Distance of points (..., 2), in a rectangle's own axes about its centre, to its outline (half sides (2,)).
+
+    Inside, the distance to the nearest side; outside, to the rectangle.
+    """
+    a = np.abs(uv)
+    inside = (half_sides - a).min(axis=-1)
+    outside = np.hypot(*np.moveaxis(np.maximum(a - half_sides, 0.0), -1, 0))
+    return np.where((a <= half_sides).all(axis=-1), inside, outside)
 
 
 def strongest_square(marked: np.ndarray, seen: np.ndarray, centre_ij: np.ndarray, half_sides_cells: np.ndarray, *,

@@ -21,7 +21,7 @@ from ..config import Config
 from ..detect.kerb import kerb_step
 from ..detect.rim import (PointHeights, edge_midpoints, occluded_sectors, refine_circle_on_points,
                           rim_coverage_deg)
-from ..detect.ring import block_any, strongest_ring, strongest_square
+from ..detect.ring import block_any, outline_distance, strongest_ring, strongest_square
 from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.planes import LocalPlane, fit_height_plane
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
@@ -440,11 +440,7 @@ def _square_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray,
     half = sq.half_side_cells * step
     ij = np.argwhere(marked)
     uv = (grid.centres(ij) - centre) @ axes.T  # along and across the square's sides
-    a = np.abs(uv)
-    off = np.where((a <= half).all(axis=1), half - a.max(axis=1), np.hypot(*np.maximum(a - half, 0.0).T))
-    near = off <= step + 0.5 * grid.cell_m
-    comp = np.zeros_like(marked)
-    comp[tuple(ij[near].T)] = True
+    near = outline_distance(uv, np.array([half, half])) <= step + 0.5 * grid.cell_m
     # each side where its trough cells' middle is (the vote's outline is on blocks of robust_ring_block_m);
     # a side whose gap the camera does not look into keeps the vote's
     uv = uv[near]
@@ -459,10 +455,7 @@ def _square_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray,
     box = np.array([[hi[0], hi[1]], [hi[0], lo[1]], [lo[0], lo[1]], [lo[0], hi[1]]])
     corners = centre + box @ axes
     # the gap: the trough cells along those sides (the band of the vote was a block wide each way)
-    mid, half_sides = 0.5 * (hi + lo), 0.5 * (hi - lo)
-    a = np.abs(((grid.centres(ij) - centre) @ axes.T) - mid)
-    off = np.where((a <= half_sides).all(axis=1), (half_sides - a).min(axis=1),
-                   np.hypot(*np.maximum(a - half_sides, 0.0).T))
+    off = outline_distance((grid.centres(ij) - centre) @ axes.T - 0.5 * (hi + lo), 0.5 * (hi - lo))
     comp = np.zeros_like(marked)
     comp[tuple(ij[off <= 1.5 * grid.cell_m].T)] = True
     inside = polygon_cells(grid, corners) | comp
