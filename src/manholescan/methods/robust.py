@@ -21,7 +21,7 @@ from ..config import Config
 from ..detect.kerb import kerb_step
 from ..detect.rim import (PointHeights, edge_midpoints, occluded_sectors, refine_circle_on_points,
                           rim_coverage_deg)
-from ..detect.ring import block_any, outline_distance, strongest_ring, strongest_square
+from ..detect.ring import RingVote, block_any, outline_distance, strongest_ring, strongest_square
 from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.planes import LocalPlane, fit_height_plane
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
@@ -395,7 +395,8 @@ def _cover_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, 
     b = max(1, int(round(cfg.robust_ring_block_m / grid.cell_m)))
     step = b * grid.cell_m
     radii = np.arange(cfg.robust_cover_radius_min_m, cfg.cover_radius_max_m + step, step) / step
-    vote = strongest_ring(block_any(marked, b), block_any(judged, b), radii)
+    blocks = (block_any(marked, b), block_any(judged, b))
+    vote = strongest_ring(*blocks, radii)
     if vote is None:
         return None
     centre = grid.origin + (vote.centre_ij + 0.5) * step
@@ -413,37 +414,36 @@ def _cover_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, 
         region = _measure_region(grid, height, inside, big & ~inside, cfg, points, comp)
     circle = region if region is not None and region.obj.type == "manhole_cover" else None
     if circle is not None:  # a lid found: is its ring a square's? (only then: a square vote fits noise more freely)
-        square = _square_from_gap_ring(grid, height, big, cfg, points, marked, judged, vote, b, seen)
+        square = _square_from_gap_ring(grid, height, big, cfg, points, marked, blocks, vote, step, seen)
         if square is not None:
             return square
     return circle
 
 
 def _square_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, cfg: Config,
-                          points: PointHeights | None, marked: np.ndarray, judged: np.ndarray, vote, b: int,
-                          seen: np.ndarray) -> Region | None:
+                          points: PointHeights | None, marked: np.ndarray, blocks: tuple[np.ndarray, np.ndarray],
+                          vote: RingVote, step: float, seen: np.ndarray) -> Region | None:
     """A square lid whose gap ring the circle vote found as the circle through its sides' middles.
 
     The square outlines near the vote's centre, half sides of about its radius, any angle
     (``detect.ring.strongest_square``), are scored over the same blocks; a square whose band stands well
     above the circle's (``1.25 x``) is measured as a lid, as the circle's disk is, and kept if it
-    measures as a square cover.
+    measures as a square cover. ``blocks``: the marked and judged cells in the vote's blocks of ``step``.
     """
-    step = b * grid.cell_m
     halves = np.arange(vote.radius_cells - 2.0, vote.radius_cells + 1.5)
     halves = halves[(halves * step >= 0.5 * cfg.square_side_min_m) & (halves * step <= 0.5 * cfg.square_side_max_m)]
-    sq = strongest_square(block_any(marked, b), block_any(judged, b), vote.centre_ij, halves)
+    sq = strongest_square(*blocks, vote.centre_ij, halves)
     if sq is None or sq.excess < 1.25 * vote.excess:
         return None
     centre = grid.origin + (sq.centre_ij + 0.5) * step
     axes = np.array([[np.cos(sq.angle_rad), np.sin(sq.angle_rad)], [-np.sin(sq.angle_rad), np.cos(sq.angle_rad)]])
     half = sq.half_side_cells * step
     ij = np.argwhere(marked)
-    uv = (grid.centres(ij) - centre) @ axes.T  # along and across the square's sides
-    near = outline_distance(uv, np.array([half, half])) <= step + 0.5 * grid.cell_m
+    along = (grid.centres(ij) - centre) @ axes.T  # along and across the square's sides
+    near = outline_distance(along, np.array([half, half])) <= step + 0.5 * grid.cell_m
     # each side where its trough cells' middle is (the vote's outline is on blocks of robust_ring_block_m);
     # a side whose gap the camera does not look into keeps the vote's
-    uv = uv[near]
+    uv = along[near]
     side = np.argmax(np.abs(uv), axis=1)  # 0: a side across u, 1: across v
     lo, hi = np.full(2, -half), np.full(2, half)
     for k in (0, 1):
@@ -455,7 +455,7 @@ def _square_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray,
     box = np.array([[hi[0], hi[1]], [hi[0], lo[1]], [lo[0], lo[1]], [lo[0], hi[1]]])
     corners = centre + box @ axes
     # the gap: the trough cells along those sides (the band of the vote was a block wide each way)
-    off = outline_distance((grid.centres(ij) - centre) @ axes.T - 0.5 * (hi + lo), 0.5 * (hi - lo))
+    off = outline_distance(along - 0.5 * (hi + lo), 0.5 * (hi - lo))
     comp = np.zeros_like(marked)
     comp[tuple(ij[off <= 1.5 * grid.cell_m].T)] = True
     inside = polygon_cells(grid, corners) | comp
