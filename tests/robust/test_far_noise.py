@@ -4,28 +4,10 @@ The scenes are rendered by `benchmarks/generalisation.py` (the other sensor mode
 range and grazing incidence, spatially correlated), from its seeds, so the test data is the project's own.
 """
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 
 from manholescan.config import Config
 from manholescan.methods.robust import run_robust
-
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "generalisation.py"
-
-
-@pytest.fixture(scope="module")
-def generalisation():
-    spec = importlib.util.spec_from_file_location("generalisation_for_tests", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while the class is made
-    try:
-        spec.loader.exec_module(module)
-        yield module
-    finally:
-        sys.modules.pop(spec.name, None)
 
 
 # (data-set seed, scene): a square lid 0.9 cm sunk, a tilted lid 1.4 cm and a 2.2 cm pothole, all normal,
