@@ -72,6 +72,7 @@ class Config:
     robust_min_object_area_m2: float = 0.001
     robust_ring_inner_m: float = 0.10
     robust_ring_outer_m: float = 0.35
+    robust_min_ring_coverage_deg: float = 60.0
     robust_lid_tolerance_m: float = 0.006
     robust_circle_max_rms_fraction: float = 0.04
     robust_min_rim_coverage_deg: float = 120.0
@@ -156,6 +157,8 @@ def _check(cfg: Config) -> Config:
             raise ConfigError(f"{name} must not be negative, got {getattr(cfg, name)}")
     if not 0 <= cfg.min_road_fraction <= 1:
         raise ConfigError(f"min_road_fraction must be in [0, 1], got {cfg.min_road_fraction}")
+    if not 0 <= cfg.robust_min_ring_coverage_deg <= 360:
+        raise ConfigError(f"robust_min_ring_coverage_deg must be in [0, 360], got {cfg.robust_min_ring_coverage_deg}")
     if not 0 < cfg.robust_rim_stop_share <= 1:
         raise ConfigError(f"robust_rim_stop_share must be in (0, 1], got {cfg.robust_rim_stop_share}")
     if not 0 < cfg.robust_far_share <= 1:

@@ -40,7 +40,7 @@ def rim_coverage_deg(xy: np.ndarray, centre: np.ndarray) -> float:
     if len(xy) == 0:
         return 0.0
     angle = np.degrees(np.arctan2(xy[:, 1] - centre[1], xy[:, 0] - centre[0])) % 360.0
-    return 10.0 * len(np.unique((angle // 10).astype(int)))
+    return 10.0 * np.count_nonzero(np.bincount(np.minimum(angle // 10, 35).astype(np.intp), minlength=36))
 
 
 @dataclass(frozen=True)

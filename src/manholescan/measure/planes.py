@@ -11,12 +11,17 @@ from .._stats import robust_sigma
 
 @dataclass(frozen=True)
 class LocalPlane:
-    """h = a (x - x0) + b (y - y0) + c over cell centres, with the residual std and the cells it was fit on."""
+    """h = a (x - x0) + b (y - y0) + c over cell centres, with the residual std and the cells it was fit on.
+
+    ``slope_error`` is the standard error of the slope (the larger axis of its covariance, dimensionless):
+    cells in a short line or a small patch fix the height near them but not the plane's tilt.
+    """
 
     coef: np.ndarray
     sigma_m: float
     cells: int
     centre: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    slope_error: float = 0.0
 
     def at(self, xy: np.ndarray) -> np.ndarray:
         """Plane height at positions xy (K, 2)."""
@@ -51,8 +56,21 @@ def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, round
             return plane
         residual = h - design @ coef
         sigma = float(np.sqrt(np.average(residual[keep] ** 2, weights=weight[keep])))
-        plane = LocalPlane(coef, sigma, int(keep.sum()), origin)
+        plane = LocalPlane(coef, sigma, int(keep.sum()), origin, _slope_error(aw.T @ a, w, residual[keep]))
         middle = float(np.median(residual[keep]))
         spread = robust_sigma(residual[keep])
         keep = np.abs(residual - middle) <= max(2.5 * spread, 0.002)
     return plane
+
+
+def _slope_error(normal: np.ndarray, weight: np.ndarray, residual: np.ndarray) -> float:
+    """Standard error of a weighted plane fit's slope: the larger eigenvalue of s^2 (A^T W A)^-1 over the slopes."""
+    dof = len(residual) - 3
+    if dof <= 0:
+        return float("inf")
+    s2 = float(np.sum(weight * residual**2)) / dof
+    try:
+        covariance = s2 * np.linalg.inv(normal)[:2, :2]
+    except np.linalg.LinAlgError:
+        return float("inf")
+    return float(np.sqrt(max(0.0, np.linalg.eigvalsh(covariance)[-1])))

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
+from scipy.spatial import ConvexHull, Delaunay, QhullError
 
 from .. import labels as L
 from .._checks import check_points
@@ -28,7 +29,7 @@ from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
 from ..segment.cells import EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, seen_near
 from ..segment.grid import (HeightGrid, box_mean, cell_scatter, cell_std, deep_point_cells, fill_holes,
                             height_grid, local_noise, trough_cells, without_points)
-from ..segment.plane import require_road
+from ..segment.plane import Plane, require_road
 from .result import FoundObject, MethodResult, Stopwatch
 
 
@@ -132,17 +133,24 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     away = ndimage.distance_transform_edt(~filled) * cell
     inner = away <= cfg.robust_ring_inner_m
     outer = away <= cfg.robust_ring_outer_m
-    ring = outer & ~inner & valid & ~others
-    ring_ij = np.argwhere(ring)
+    road_cells = valid & ~others & ~stray_cells(valid, cell)
+    ring_ij = np.argwhere(outer & ~inner & road_cells)
     if len(ring_ij) < 20:  # the ring is hardly seen: every seen cell of the window beyond the frame
-        ring_ij = np.argwhere(valid & ~others & ~inner)
+        ring_ij = np.argwhere(road_cells & ~inner)
     centre = grid.centres(np.argwhere(filled)).mean(axis=0)
-    # the reference is the road around the cover, beyond its frame: the plane a straightedge laid
-    # across the cover on the surrounding road gives (on an undulating road, not the tangent at the centre)
-    # each cell once, not weighted by its points: a count-weighted plane leans towards where the camera is
-    road = fit_height_plane(grid.centres(ring_ij), height[tuple(ring_ij.T)], np.ones(len(ring_ij)), centre=centre)
-    if road is None:
-        return None
+    # the reference is the road around the cover, beyond its frame: the plane a straightedge laid across
+    # the cover on the surrounding road gives (on an undulating road, not the tangent at the centre); each
+    # cell once, not weighted by its points: a count-weighted plane leans towards where the camera is
+    road = None
+    ring_xy = grid.centres(ring_ij)
+    if len(ring_ij) >= 20 and rim_coverage_deg(ring_xy, centre) >= cfg.robust_min_ring_coverage_deg:
+        road = fit_height_plane(ring_xy, height[tuple(ring_ij.T)], np.ones(len(ring_ij)), centre=centre)
+    reach_m = float(np.sqrt(filled.sum() / np.pi)) * cell
+    if road is None or road.slope_error * reach_m > cfg.robust_lid_tolerance_m:
+        # no road beyond the frame in view, or only a patch of it on one side, or one that fixes no tilt
+        # (a lid filling a low camera's view): the reference is the road refit on the view's border,
+        # which ``height`` is over
+        road = LocalPlane(np.zeros(3), 0.0 if points is None else points.noise_m, 1, centre)
     near_ij = np.argwhere(outer & valid)
     local = np.full(height.shape, np.nan)
     local[tuple(near_ij.T)] = height[tuple(near_ij.T)] - road.at(grid.centres(near_ij))
@@ -531,29 +539,78 @@ def border_share(xy: np.ndarray, member: np.ndarray, *, cell_m: float = 0.02) ->
     return float((border & hit).sum() / max(1, border.sum()))
 
 
-def road_plane(sample: np.ndarray, cfg: Config, rng: np.random.Generator):
-    """The road plane: the largest plane, unless a second, parallel plane is what reaches the view's border.
+def stray_cells(valid: np.ndarray, cell_m: float, *, min_area_m2: float = 0.01) -> np.ndarray:
+    """Seen cells in 8-connected patches under ``min_area_m2`` (10 cm x 10 cm): outliers and flying pixels
+    beyond the edge of the view, not road: a few such cells far out of a ring decide its plane's tilt."""
+    labels, n = ndimage.label(valid, EIGHT)
+    area = np.bincount(labels.ravel(), minlength=n + 1) * cell_m * cell_m
+    area[0] = np.inf
+    return area[labels] < min_area_m2
 
-    With the camera low over a large lid, the lid can hold more points than the road; the road is then
-    the plane around it, which meets the edge of the view all round (a lid only where it is cut off).
+
+def road_plane(sample: np.ndarray, cfg: Config, rng: np.random.Generator) -> tuple[Plane, np.ndarray, bool]:
+    """The road plane, its inliers, and whether it is the road around a lid (else the largest plane).
+
+    With the camera low over a large lid, the lid can hold more points than the road; the road is then a
+    second, parallel plane around it: one whose outline holds a lid-sized largest plane (the road may be
+    seen only in strips beside the lid), or, failing that, one that holds over ``min_road_fraction`` of the
+    points and meets more of the view's border (a lid meets it only where it is cut off). Raises
+    InputError when the largest plane holds under ``min_road_fraction``.
     """
-    kwargs = dict(threshold_m=cfg.robust_plane_threshold_m, sample_size=3,
-                  max_iterations=cfg.robust_plane_iterations, confidence=cfg.ransac_confidence, rng=rng)
+    kwargs = {"threshold_m": cfg.robust_plane_threshold_m, "sample_size": 3,
+              "max_iterations": cfg.robust_plane_iterations, "confidence": cfg.ransac_confidence, "rng": rng}
     first, inliers = ransac_plane(sample, **kwargs)
+    require_road(float(inliers.mean()), cfg.min_road_fraction)
     rest = np.flatnonzero(~inliers)
     if len(rest) < max(100, 0.2 * len(sample)):
-        return first, inliers
+        return first, inliers, False
     second, rest_in = ransac_plane(sample[rest], **kwargs)
     second_in = np.zeros(len(sample), dtype=bool)
     second_in[rest[rest_in]] = True
-    parallel = abs(float(first.normal @ second.normal)) > np.cos(np.radians(10.0))
-    if not parallel or second_in.sum() < cfg.min_road_fraction * len(sample):
-        return first, inliers
+    if abs(float(first.normal @ second.normal)) < np.cos(np.radians(10.0)) or second_in.sum() < 100:
+        return first, inliers, False
     rotation, translation = plane_frame(first, sample[inliers].mean(axis=0))
     xy = to_plane_frame(sample, rotation, translation)[:, :2]
-    if border_share(xy, second_in) > border_share(xy, inliers):
-        return second, second_in
-    return first, inliers
+    if road_around_lid(xy[second_in], xy[inliers], cfg):
+        return second, second_in, True
+    large = second_in.sum() >= cfg.min_road_fraction * len(sample)
+    if large and border_share(xy, second_in) > border_share(xy, inliers):
+        return second, second_in, False
+    return first, inliers, False
+
+
+def road_around_lid(road_xy: np.ndarray, lid_xy: np.ndarray, cfg: Config) -> bool:
+    """Whether points ``road_xy`` (top view) surround a lid-sized patch ``lid_xy``.
+
+    The patch spans no more than the largest lid (its diameter or a square's diagonal); the road's
+    convex hull holds 90 % of the patch's points, and the patch's hull under half of the road's.
+    """
+    lid_m = max(2.0 * cfg.cover_radius_max_m, np.sqrt(2.0) * cfg.square_side_max_m)
+    return (span_m(lid_xy) <= lid_m and hull_share(road_xy, lid_xy) >= 0.9
+            and hull_share(lid_xy, road_xy) < 0.5)
+
+
+def span_m(xy: np.ndarray) -> float:
+    """The largest distance between two of the points (top view), over the vertices of their convex hull."""
+    if len(xy) < 3:
+        return 0.0
+    try:
+        corners = xy[ConvexHull(xy).vertices]
+    except QhullError:  # collinear: the span is the segment's, its bounding box's diagonal
+        return float(np.linalg.norm(xy.max(axis=0) - xy.min(axis=0)))
+    return float(np.max(np.linalg.norm(corners[:, None] - corners[None], axis=2)))
+
+
+def hull_share(outer: np.ndarray, inner: np.ndarray) -> float:
+    """Share of the ``inner`` points (top view) inside the convex hull of the ``outer`` points."""
+    if len(outer) < 3 or len(inner) == 0:
+        return 0.0
+    try:
+        hull = ConvexHull(outer)
+    except QhullError:  # collinear points enclose nothing
+        return 0.0
+    inside = Delaunay(outer[hull.vertices]).find_simplex(inner) >= 0
+    return float(inside.mean())
 
 
 def off_road_regions(grid: HeightGrid, height: np.ndarray, threshold: float,
@@ -642,7 +699,7 @@ def border_band(grid: HeightGrid) -> np.ndarray:
 
 
 def border_road(grid: HeightGrid, height: np.ndarray, band: np.ndarray, cfg: Config,
-                rng: np.random.Generator) -> tuple[LocalPlane | None, float]:
+                rng: np.random.Generator, *, around_lid: bool = False) -> tuple[LocalPlane | None, float]:
     """The road plane of the height map, fit on the band of cells along the edge of the view, and the noise of its cells.
 
     The road surrounds whatever the camera is aimed at, so it holds the view's border even when a lid
@@ -656,14 +713,23 @@ def border_road(grid: HeightGrid, height: np.ndarray, band: np.ndarray, cfg: Con
     if len(ij) < 3:
         return None, 0.0
     xyz = np.c_[grid.centres(ij), height[tuple(ij.T)]]
-    plane, inliers = ransac_plane(xyz, threshold_m=0.5 * cfg.robust_plane_threshold_m, sample_size=3,
-                                  max_iterations=cfg.robust_plane_iterations, confidence=cfg.ransac_confidence,
-                                  rng=rng)
-    keep = inliers if inliers.sum() >= 3 else np.ones(len(ij), dtype=bool)
+    kwargs = {"threshold_m": 0.5 * cfg.robust_plane_threshold_m, "sample_size": 3,
+              "max_iterations": cfg.robust_plane_iterations, "confidence": cfg.ransac_confidence, "rng": rng}
+    plane, inliers = ransac_plane(xyz, **kwargs)
+    # a lid filling a low camera's view meets the border too and can hold more of it than the road: when
+    # the frame's road is the plane around a lid (``road_plane``), the refit keeps to the cells near it
+    # (height 0 here), and the noise is the road's, not the lid's step
+    near_road = np.abs(xyz[:, 2]) <= 2.0 * cfg.robust_plane_threshold_m
+    road_cells = np.ones(len(xyz), dtype=bool)
+    if around_lid and near_road.sum() >= 3 and not near_road[inliers].all():
+        _, inliers_near = ransac_plane(xyz[near_road], **kwargs)
+        inliers, road_cells = np.zeros(len(xyz), dtype=bool), near_road
+        inliers[np.flatnonzero(near_road)[inliers_near]] = True
+    keep = inliers if inliers.sum() >= 3 else road_cells
     plane = fit_height_plane(xyz[keep, :2], xyz[keep, 2], grid.count[tuple(ij[keep].T)])
     if plane is None:
         return None, 0.0
-    residual = xyz[:, 2] - plane.at(xyz[:, :2])
+    residual = xyz[road_cells, 2] - plane.at(xyz[road_cells, :2])
     return plane, robust_sigma(residual)
 
 
@@ -676,9 +742,8 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
         sample = pts if len(pts) <= cfg.robust_plane_sample_points else pts[
             np.sort(rng.choice(len(pts), cfg.robust_plane_sample_points, replace=False))
         ]
-        plane, inliers = road_plane(sample, cfg, rng)
+        plane, inliers, around_lid = road_plane(sample, cfg, rng)
         fraction = float(inliers.mean())
-        require_road(fraction, cfg.min_road_fraction)
         up = cfg.up if cfg.up != "auto" else ("z" if z_up else "sensor")
         plane = orient_up(plane, up=up)
         rotation, translation = plane_frame(plane, sample[inliers].mean(axis=0))
@@ -707,7 +772,7 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
     with watch.stage("regions"):
         height = grid.mean.copy()
         band = border_band(grid)
-        global_road, noise = border_road(grid, height, band, cfg, rng)
+        global_road, noise = border_road(grid, height, band, cfg, rng, around_lid=around_lid)
         if global_road is not None:
             height[grid.valid] -= global_road.at(grid.centres(np.argwhere(grid.valid)))
         # off the road: beyond the fixed threshold, and beyond the noise of a road cell (a far or noisier

@@ -1,0 +1,90 @@
+"""A lid that fills a low camera's view: the road is then only strips beside it and slivers of ring.
+
+Before: the largest plane (the lid) was taken for the road, the border refit chose the lid too, and the
+road ring held a corner patch plus a few stray cells beyond the view's edge, whose plane was tilted by
+2-46 % (a 7.9 cm square read 39 cm on the generalisation set; on our own simulator 7.6-8.4 cm squares
+read normal with nothing found, or 39-40 cm).
+"""
+
+import numpy as np
+import pytest
+
+from manholescan.config import Config
+from manholescan.measure.planes import fit_height_plane
+from manholescan.methods.robust import road_plane, run_robust, stray_cells
+from manholescan.simulate import Camera, simulate_points
+from manholescan.simulate.catalogue import make_scene
+
+CFG = Config()
+
+
+def grid_points(x_range, y_range, z, spacing=0.005):
+    gx, gy = np.meshgrid(np.arange(*x_range, spacing), np.arange(*y_range, spacing))
+    return np.c_[gx.ravel(), gy.ravel(), np.full(gx.size, z)]
+
+
+def test_the_road_is_the_plane_around_a_lid_that_holds_more_points():
+    lid = grid_points((-0.30, 0.30), (-0.35, 0.35), -0.08)  # 8 cm sunk, 72 % of the points
+    road = np.vstack([grid_points((-0.40, -0.32), (-0.35, 0.35), 0.0), grid_points((0.32, 0.40), (-0.35, 0.35), 0.0)])
+    sample = np.vstack([lid, road]) + np.random.default_rng(0).normal(0, 0.001, (len(lid) + len(road), 3))
+    plane, inliers, around_lid = road_plane(sample, CFG, np.random.default_rng(0))
+    assert around_lid
+    assert inliers[len(lid):].mean() > 0.95 and inliers[:len(lid)].mean() < 0.01
+    assert abs(plane.signed_distance(np.zeros((1, 3)))[0]) < 0.003  # through the road, not 8 cm below it
+
+
+def test_a_bump_across_the_whole_view_is_not_taken_for_a_lid():
+    top = grid_points((-0.30, 0.30), (-0.70, 0.70), 0.06)  # wider than the largest lid
+    road = np.vstack([grid_points((-0.70, -0.32), (-0.70, 0.70), 0.0), grid_points((0.32, 0.70), (-0.70, 0.70), 0.0)])
+    sample = np.vstack([top, road]) + np.random.default_rng(1).normal(0, 0.001, (len(top) + len(road), 3))
+    _, _, around_lid = road_plane(sample, CFG, np.random.default_rng(1))
+    assert not around_lid
+
+
+def test_slope_error_is_large_for_a_line_of_cells_and_small_for_a_patch():
+    rng = np.random.default_rng(2)
+    line = np.c_[np.linspace(0, 0.3, 40), np.full(40, 0.5) + rng.normal(0, 0.002, 40)]
+    gx, gy = np.meshgrid(np.linspace(0, 0.3, 20), np.linspace(0, 0.3, 20))
+    patch = np.c_[gx.ravel(), gy.ravel()]
+    for xy, small in ((line, False), (patch, True)):
+        h = rng.normal(0, 0.001, len(xy))
+        plane = fit_height_plane(xy, h, np.ones(len(xy)))
+        assert (plane.slope_error < 0.01) == small, plane.slope_error
+
+
+def test_stray_cells_are_small_patches_apart_from_the_view():
+    valid = np.zeros((60, 60), dtype=bool)
+    valid[5:50, 5:50] = True  # the view
+    valid[55, 55] = valid[57, 10:12] = True  # outliers beyond its edge
+    stray = stray_cells(valid, 0.01)
+    assert stray[55, 55] and stray[57, 10:12].all()
+    assert not stray[5:50, 5:50].any()
+
+
+def square_filling_view(seed):
+    camera = Camera(height_m=0.62, pitch_deg=78.0)  # a 0.70 x 0.55 m view at the lid
+    scene = make_scene("square_cover", np.random.default_rng(seed), camera=camera, side_m=0.56, offset_m=-0.078,
+                       frame_width_m=0.11, gap_width_m=0.018)
+    points, _ = simulate_points(scene, camera, np.random.default_rng(seed))
+    return scene, points
+
+
+@pytest.mark.parametrize("seed", [0, 2, 4])
+def test_a_sunk_square_filling_a_low_view_is_measured_against_the_road(seed):
+    scene, points = square_filling_view(seed)  # 7.6-7.7 cm: no object, 40.1 cm, no object before
+    result = run_robust(points, CFG)
+    truth = scene.obj.true_height_m(scene)
+    covers = [o for o in result.objects if o.type == "manhole_cover"]
+    assert covers and covers[0].shape == "square", [(o.type, o.shape) for o in result.objects]
+    assert abs(covers[0].height_m - truth) / truth < 0.08, (covers[0].height_m, truth)
+
+
+def test_the_generalisation_sets_square_filling_the_view_from_0_62_m(generalisation):
+    """Seed 321, scene_0087: a square lid sunk 7.9 cm, road in strips at the sides (17 % of the points)."""
+    _kind, camera, scene, s = generalisation.scene_setup(87, 321)
+    points, _ = generalisation.render(scene, camera, s)
+    result = run_robust(points, CFG)
+    truth = scene.obj.true_height_m(scene)
+    covers = [o for o in result.objects if o.type == "manhole_cover"]
+    assert covers, [(o.type, o.height_m) for o in result.objects]
+    assert abs(covers[0].height_m - truth) / truth < 0.05, (covers[0].height_m, truth)  # read 39.3 cm
