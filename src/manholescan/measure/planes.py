@@ -6,8 +6,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._stats import robust_sigma
-
 
 @dataclass(frozen=True)
 class LocalPlane:
@@ -44,23 +42,31 @@ def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, round
     origin = xy.mean(axis=0) if centre is None else np.asarray(centre, dtype=np.float64)
     design = np.c_[xy - origin, np.ones(len(xy))]
     keep = np.ones(len(h), dtype=bool)
-    plane = None
+    fit = None  # the last round's (coef, sigma, normal matrix, weights, residuals) over its cells
+
+    def plane() -> LocalPlane | None:  # the slope's standard error only for the plane returned
+        if fit is None:
+            return None
+        coef, sigma, normal, w, residual = fit
+        return LocalPlane(coef, sigma, len(residual), origin, _slope_error(normal, w, residual))
+
     for _ in range(rounds + 1):
         if keep.sum() < 3:
-            return plane
+            return plane()
         a, w = design[keep], weight[keep]
         aw = a * w[:, None]
+        normal = aw.T @ a
         try:  # the 3 x 3 normal equations: the design is centred, so they are well conditioned
-            coef = np.linalg.solve(aw.T @ a, aw.T @ h[keep])
+            coef = np.linalg.solve(normal, aw.T @ h[keep])
         except np.linalg.LinAlgError:
-            return plane
+            return plane()
         residual = h - design @ coef
-        sigma = float(np.sqrt(np.average(residual[keep] ** 2, weights=weight[keep])))
-        plane = LocalPlane(coef, sigma, int(keep.sum()), origin, _slope_error(aw.T @ a, w, residual[keep]))
-        middle = float(np.median(residual[keep]))
-        spread = robust_sigma(residual[keep])
+        kept = residual[keep]
+        fit = (coef, float(np.sqrt(np.average(kept**2, weights=w))), normal, w, kept)
+        middle = float(np.median(kept))
+        spread = 1.4826 * float(np.median(np.abs(kept - middle)))  # robust_sigma(kept), its median reused
         keep = np.abs(residual - middle) <= max(2.5 * spread, 0.002)
-    return plane
+    return plane()
 
 
 def _slope_error(normal: np.ndarray, weight: np.ndarray, residual: np.ndarray) -> float:
@@ -73,4 +79,5 @@ def _slope_error(normal: np.ndarray, weight: np.ndarray, residual: np.ndarray) -
         covariance = s2 * np.linalg.inv(normal)[:2, :2]
     except np.linalg.LinAlgError:
         return float("inf")
-    return float(np.sqrt(max(0.0, np.linalg.eigvalsh(covariance)[-1])))
+    (p, q), (_, r) = covariance  # the larger eigenvalue of the symmetric 2 x 2 block, in closed form
+    return float(np.sqrt(max(0.0, 0.5 * (p + r) + np.hypot(0.5 * (p - r), q))))
