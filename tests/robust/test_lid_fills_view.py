@@ -88,3 +88,16 @@ def test_the_generalisation_sets_square_filling_the_view_from_0_62_m(generalisat
     covers = [o for o in result.objects if o.type == "manhole_cover"]
     assert covers, [(o.type, o.height_m) for o in result.objects]
     assert abs(covers[0].height_m - truth) / truth < 0.05, (covers[0].height_m, truth)  # read 39.3 cm
+
+
+def test_degenerate_planes_do_not_break_the_road_choice():
+    from manholescan.methods.robust import hull_share, road_around_lid, span_m
+
+    line = np.c_[np.linspace(0.0, 0.5, 50), np.zeros(50)]
+    square = np.c_[np.repeat([-1.0, 1.0], 2), np.tile([-1.0, 1.0], 2)]
+    assert span_m(line) == pytest.approx(0.5)
+    assert span_m(line[:2]) == 0.0
+    assert hull_share(line, square) == 0.0  # a line encloses nothing
+    assert hull_share(square, line) == 1.0
+    assert not road_around_lid(line, square, CFG)
+    assert road_around_lid(2.0 * square, 0.3 * square, CFG)
