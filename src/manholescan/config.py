@@ -83,6 +83,7 @@ class Config:
     robust_far_share: float = 0.2
     robust_gap_sigmas: float = 4.0
     robust_noise_sigmas: float = 3.0
+    robust_noise_side_ratio: float = 4.0
     robust_cover_radius_min_m: float = 0.20
     robust_other_sigmas: float = 5.0
     robust_kerb_min_m: float = 0.06
@@ -157,6 +158,8 @@ def _check(cfg: Config) -> Config:
             raise ConfigError(f"{name} must not be negative, got {getattr(cfg, name)}")
     if not 0 <= cfg.min_road_fraction <= 1:
         raise ConfigError(f"min_road_fraction must be in [0, 1], got {cfg.min_road_fraction}")
+    if cfg.robust_noise_side_ratio < 1:
+        raise ConfigError(f"robust_noise_side_ratio must be at least 1, got {cfg.robust_noise_side_ratio}")
     if not 0 <= cfg.robust_min_ring_coverage_deg <= 360:
         raise ConfigError(f"robust_min_ring_coverage_deg must be in [0, 360], got {cfg.robust_min_ring_coverage_deg}")
     if not 0 < cfg.robust_rim_stop_share <= 1:

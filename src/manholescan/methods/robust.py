@@ -707,7 +707,8 @@ def border_road(grid: HeightGrid, height: np.ndarray, band: np.ndarray, cfg: Con
     points than either, does not). RANSAC over the band's cell means (5 mm: ~5 sigma of a cell mean),
     then a weighted least-squares refit on its inliers. The noise is the robust sigma (1.4826 x MAD) of
     every band cell's residual: the scatter of a road cell mean, whatever makes it (depth noise that does
-    or does not average out in a cell, roughness, undulation), with up to half the band on an object.
+    or does not average out in a cell, roughness, undulation), with up to half the band on an object,
+    and beyond that the quieter side's (``band_noise``).
     """
     ij = np.argwhere(band)
     if len(ij) < 3:
@@ -730,7 +731,23 @@ def border_road(grid: HeightGrid, height: np.ndarray, band: np.ndarray, cfg: Con
     if plane is None:
         return None, 0.0
     residual = xyz[road_cells, 2] - plane.at(xyz[road_cells, :2])
-    return plane, robust_sigma(residual)
+    return plane, band_noise(residual, cfg.robust_noise_side_ratio)
+
+
+def band_noise(residual: np.ndarray, side_ratio: float) -> float:
+    """The road's noise from the border band's residuals about the road plane: their robust sigma, or the
+    quieter side's when one side spreads over ``side_ratio`` times the other (an object holding the band).
+
+    Road noise spreads both ways alike; an object crossing the border (a speed bump, a partial lid) lies
+    on one side of the road and, over half the band, makes the MAD its own. Each side's sigma is
+    1.4826 x the median distance of its residuals from the plane (a half-normal's median is 0.674 sigma).
+    """
+    sigma = robust_sigma(residual)
+    below, above = -residual[residual < 0], residual[residual > 0]
+    if len(below) < 20 or len(above) < 20:
+        return sigma
+    quiet, loud = sorted((1.4826 * float(np.median(below)), 1.4826 * float(np.median(above))))
+    return min(sigma, quiet) if loud > side_ratio * quiet else sigma
 
 
 def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> MethodResult:
