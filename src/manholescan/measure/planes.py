@@ -43,30 +43,26 @@ def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, round
     design = np.c_[xy - origin, np.ones(len(xy))]
     keep = np.ones(len(h), dtype=bool)
     fit = None  # the last round's (coef, sigma, normal matrix, weights, residuals) over its cells
-
-    def plane() -> LocalPlane | None:  # the slope's standard error only for the plane returned
-        if fit is None:
-            return None
-        coef, sigma, normal, w, residual = fit
-        return LocalPlane(coef, sigma, len(residual), origin, _slope_error(normal, w, residual))
-
     for _ in range(rounds + 1):
         if keep.sum() < 3:
-            return plane()
+            break
         a, w = design[keep], weight[keep]
         aw = a * w[:, None]
         normal = aw.T @ a
         try:  # the 3 x 3 normal equations: the design is centred, so they are well conditioned
             coef = np.linalg.solve(normal, aw.T @ h[keep])
         except np.linalg.LinAlgError:
-            return plane()
+            break
         residual = h - design @ coef
         kept = residual[keep]
         fit = (coef, float(np.sqrt(np.average(kept**2, weights=w))), normal, w, kept)
         middle = float(np.median(kept))
         spread = 1.4826 * float(np.median(np.abs(kept - middle)))  # robust_sigma(kept), its median reused
         keep = np.abs(residual - middle) <= max(2.5 * spread, 0.002)
-    return plane()
+    if fit is None:
+        return None
+    coef, sigma, normal, w, kept = fit  # the slope's standard error only for the plane returned
+    return LocalPlane(coef, sigma, len(kept), origin, _slope_error(normal, w, kept))
 
 
 def _slope_error(normal: np.ndarray, weight: np.ndarray, residual: np.ndarray) -> float:

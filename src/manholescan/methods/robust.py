@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
-from scipy.spatial import ConvexHull, Delaunay, QhullError
 
 from .. import labels as L
 from .._checks import check_points
@@ -26,7 +25,8 @@ from ..detect.ring import RingVote, block_any, outline_distance, strongest_ring,
 from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.planes import LocalPlane, fit_height_plane
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
-from ..segment.cells import EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, seen_near
+from ..segment.cells import (EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, hull_share,
+                             seen_near, span_m)
 from ..segment.grid import (HeightGrid, box_mean, cell_scatter, cell_std, deep_point_cells, fill_holes,
                             height_grid, local_noise, trough_cells, without_points)
 from ..segment.plane import Plane, require_road
@@ -548,6 +548,12 @@ def stray_cells(valid: np.ndarray, cell_m: float, *, min_area_m2: float = 0.01) 
     return area[labels] < min_area_m2
 
 
+def _ransac_kwargs(cfg: Config, rng: np.random.Generator, threshold_m: float) -> dict:
+    """The robust method's RANSAC settings (3-point hypotheses, its iteration cap and confidence)."""
+    return {"threshold_m": threshold_m, "sample_size": 3, "max_iterations": cfg.robust_plane_iterations,
+            "confidence": cfg.ransac_confidence, "rng": rng}
+
+
 def road_plane(sample: np.ndarray, cfg: Config, rng: np.random.Generator) -> tuple[Plane, np.ndarray, bool]:
     """The road plane, its inliers, and whether it is the road around a lid (else the largest plane).
 
@@ -557,8 +563,7 @@ def road_plane(sample: np.ndarray, cfg: Config, rng: np.random.Generator) -> tup
     points and meets more of the view's border (a lid meets it only where it is cut off). Raises
     InputError when the largest plane holds under ``min_road_fraction``.
     """
-    kwargs = {"threshold_m": cfg.robust_plane_threshold_m, "sample_size": 3,
-              "max_iterations": cfg.robust_plane_iterations, "confidence": cfg.ransac_confidence, "rng": rng}
+    kwargs = _ransac_kwargs(cfg, rng, cfg.robust_plane_threshold_m)
     first, inliers = ransac_plane(sample, **kwargs)
     require_road(float(inliers.mean()), cfg.min_road_fraction)
     rest = np.flatnonzero(~inliers)
@@ -588,29 +593,6 @@ def road_around_lid(road_xy: np.ndarray, lid_xy: np.ndarray, cfg: Config) -> boo
     lid_m = max(2.0 * cfg.cover_radius_max_m, np.sqrt(2.0) * cfg.square_side_max_m)
     return (span_m(lid_xy) <= lid_m and hull_share(road_xy, lid_xy) >= 0.9
             and hull_share(lid_xy, road_xy) < 0.5)
-
-
-def span_m(xy: np.ndarray) -> float:
-    """The largest distance between two of the points (top view), over the vertices of their convex hull."""
-    if len(xy) < 3:
-        return 0.0
-    try:
-        corners = xy[ConvexHull(xy).vertices]
-    except QhullError:  # collinear: the span is the segment's, its bounding box's diagonal
-        return float(np.linalg.norm(xy.max(axis=0) - xy.min(axis=0)))
-    return float(np.max(np.linalg.norm(corners[:, None] - corners[None], axis=2)))
-
-
-def hull_share(outer: np.ndarray, inner: np.ndarray) -> float:
-    """Share of the ``inner`` points (top view) inside the convex hull of the ``outer`` points."""
-    if len(outer) < 3 or len(inner) == 0:
-        return 0.0
-    try:
-        hull = ConvexHull(outer)
-    except QhullError:  # collinear points enclose nothing
-        return 0.0
-    inside = Delaunay(outer[hull.vertices]).find_simplex(inner) >= 0
-    return float(inside.mean())
 
 
 def off_road_regions(grid: HeightGrid, height: np.ndarray, threshold: float,
@@ -714,18 +696,18 @@ def border_road(grid: HeightGrid, height: np.ndarray, band: np.ndarray, cfg: Con
     if len(ij) < 3:
         return None, 0.0
     xyz = np.c_[grid.centres(ij), height[tuple(ij.T)]]
-    kwargs = {"threshold_m": 0.5 * cfg.robust_plane_threshold_m, "sample_size": 3,
-              "max_iterations": cfg.robust_plane_iterations, "confidence": cfg.ransac_confidence, "rng": rng}
+    kwargs = _ransac_kwargs(cfg, rng, 0.5 * cfg.robust_plane_threshold_m)
     plane, inliers = ransac_plane(xyz, **kwargs)
-    # a lid filling a low camera's view meets the border too and can hold more of it than the road: when
-    # the frame's road is the plane around a lid (``road_plane``), the refit keeps to the cells near it
-    # (height 0 here), and the noise is the road's, not the lid's step
-    near_road = np.abs(xyz[:, 2]) <= 2.0 * cfg.robust_plane_threshold_m
     road_cells = np.ones(len(xyz), dtype=bool)
-    if around_lid and near_road.sum() >= 3 and not near_road[inliers].all():
-        _, inliers_near = ransac_plane(xyz[near_road], **kwargs)
-        inliers, road_cells = np.zeros(len(xyz), dtype=bool), near_road
-        inliers[np.flatnonzero(near_road)[inliers_near]] = True
+    if around_lid:
+        # a lid filling a low camera's view meets the border too and can hold more of it than the road:
+        # when the frame's road is the plane around a lid (``road_plane``), the refit keeps to the cells
+        # near it (height 0 here), and the noise is the road's, not the lid's step
+        near_road = np.abs(xyz[:, 2]) <= 2.0 * cfg.robust_plane_threshold_m
+        if near_road.sum() >= 3 and not near_road[inliers].all():
+            _, inliers_near = ransac_plane(xyz[near_road], **kwargs)
+            inliers, road_cells = np.zeros(len(xyz), dtype=bool), near_road
+            inliers[np.flatnonzero(near_road)[inliers_near]] = True
     keep = inliers if inliers.sum() >= 3 else road_cells
     plane = fit_height_plane(xyz[keep, :2], xyz[keep, 2], grid.count[tuple(ij[keep].T)])
     if plane is None:

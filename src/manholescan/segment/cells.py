@@ -63,18 +63,45 @@ def hull_cell_count(mask: np.ndarray) -> int:
     return int(round(hull.volume + boundary / 2 + 1))
 
 
+def points_in_hull(outer: np.ndarray, query: np.ndarray) -> np.ndarray | None:
+    """Which ``query`` points (K, 2) lie inside or on the convex hull of the ``outer`` points (N, 2);
+    None when the outer points enclose nothing (fewer than 3, or collinear)."""
+    if len(outer) < 3:
+        return None
+    try:
+        tri = Delaunay(outer[ConvexHull(outer).vertices])
+    except QhullError:
+        return None
+    return tri.find_simplex(query) >= 0
+
+
+def hull_share(outer: np.ndarray, inner: np.ndarray) -> float:
+    """Share of the ``inner`` points (top view) inside the convex hull of the ``outer`` points."""
+    inside = points_in_hull(outer, inner) if len(inner) else None
+    return 0.0 if inside is None else float(inside.mean())
+
+
+def span_m(xy: np.ndarray) -> float:
+    """The largest distance between two of the points (top view), over the vertices of their convex hull."""
+    if len(xy) < 3:
+        return 0.0
+    try:
+        corners = xy[ConvexHull(xy).vertices]
+    except QhullError:  # collinear: the span is the segment's, its bounding box's diagonal
+        return float(np.linalg.norm(xy.max(axis=0) - xy.min(axis=0)))
+    return float(np.max(np.linalg.norm(corners[:, None] - corners[None], axis=2)))
+
+
 def hull_mask(mask: np.ndarray) -> np.ndarray:
     """The cells inside the convex hull of a mask's cells."""
     ij = np.argwhere(mask)
     if len(ij) < 4:
         return mask.copy()
-    try:
-        tri = Delaunay(ij[ConvexHull(ij).vertices])
-    except QhullError:
-        return mask.copy()
     lo, hi = ij.min(axis=0), ij.max(axis=0) + 1
     ii, jj = np.meshgrid(np.arange(lo[0], hi[0]), np.arange(lo[1], hi[1]), indexing="ij")
     box = np.c_[ii.ravel(), jj.ravel()]
+    inside = points_in_hull(ij, box)
     out = mask.copy()
-    out[tuple(box[tri.find_simplex(box) >= 0].T)] = True
+    if inside is not None:
+        out[tuple(box[inside].T)] = True
     return out
