@@ -461,6 +461,26 @@ def test_slightly_raised_lid_seen_obliquely_keeps_its_diameter(seed):
     assert abs(circle[0].radius_m / scene.truth(camera)["radius_m"] - 1) < 0.01  # old code: +1.54 / +1.50 %
 
 
+def test_frame_at_the_road_level_is_not_the_lid_beyond_a_hidden_gap():
+    """A lid 8 mm down in a 5 mm gap, seen at 57.5 deg from 1.07 m (the standard benchmark's scene_0068):
+    beyond its far rim the gap is hidden and the frame, at the road's level, lies within the lid's 1 cm
+    tolerance. Points nearer the road's level than the lid's are not the lid's (old code: seed 1 +1.13 %)."""
+    from manholescan.simulate import Camera, simulate_points
+    from manholescan.simulate.catalogue import make_scene
+
+    errors = []
+    for seed in range(6):
+        camera = Camera(height_m=1.07, pitch_deg=57.5).with_noise(sigma_at_1m_m=0.00175)
+        scene = make_scene("cover_sunk", np.random.default_rng(seed), camera=camera, offset_m=-0.008, tilt_deg=0.0,
+                           gap_width_m=0.0053, gap_depth_m=0.033, relief_m=0.0013, frame_width_m=0.052,
+                           radius_m=0.32, frame_offset_m=0.0)
+        points, _ = simulate_points(scene, camera, np.random.default_rng(seed))
+        circle = [o for o in run_robust(points, CFG).objects if o.type == "manhole_cover" and o.shape == "circle"]
+        assert circle, seed
+        errors.append(circle[0].radius_m / scene.truth(camera)["radius_m"] - 1)
+    assert max(np.abs(errors)) < 0.01, np.round(100 * np.array(errors), 2)
+
+
 def test_rim_ends_at_the_lid_not_at_the_frame_wall_beyond_an_unseen_gap():
     """Seen from above, a deep 8 mm gap returns nothing and the frame's wall beyond it passes through the lid's
     level: the lid's extent is counted up to its last points, not up to that wall (old code: +0.6-0.7 %)."""

@@ -70,12 +70,17 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
                             band_m: float = 0.02, tolerance_m: float = 0.01, top_m: float = 0.003,
                             stop_share: float = 0.25, bin_m: float = 0.002, sectors: int = 72,
                             inner_bins: int = 5, skip: np.ndarray | None = None,
-                            noise_sigmas: float = 3.0, inward_m: float = 0.0) -> CircleModel:
+                            noise_sigmas: float = 3.0, inward_m: float = 0.0,
+                            road_step=None) -> CircleModel:
     """Sub-cell rim: per angular sector, how far the lid's top surface reaches; a circle through those edges.
 
     ``lid_height(xy)`` is the lid plane in the points' height frame. In each sector, of the points within
     ``band_m`` of the cell-based circle, those within ``tolerance_m`` of the lid plane, or within
-    ``noise_sigmas`` robust sigmas of the lid points more than 8 mm inside that circle if more, are the lid's.
+    ``noise_sigmas`` robust sigmas of the lid points more than 8 mm inside that circle if more, are the lid's;
+    ``road_step(xy)`` (the road's level less the lid's, > 0 for a sunk lid), where given, further takes from
+    the lid the points nearer the road's level than the lid's wherever the two levels lie ``noise_sigmas``
+    lid sigmas (and twice ``top_m``) apart: beyond the far rim of a lid sunk or raised by under the
+    tolerance the gap is hidden and the frame, at the road's level, counted as lid.
     Going outwards in ``bin_m`` radial bins (a depth camera samples the lid every 2-4 mm), the lid has
     ended by the first bin where ``stop_share`` (a quarter) or more of the points, and at least two, are
     off it (the gap's floor and walls, the road step: a lone flying pixel does not end it); empty bins
@@ -111,9 +116,16 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     # the lid's own points scatter by the depth noise: where that is several mm (far, grazing, a noisier
     # sensor) a fixed 1 cm let noise end sectors inside the lid (7-9 mm noise: diameters 2-3 % small)
     inside_points = signed[r < circle.radius_m - inward_m - 0.008]
-    if noise_sigmas > 0 and len(inside_points) >= 30:
-        tolerance_m = max(tolerance_m, noise_sigmas * robust_sigma(inside_points))
+    lid_sigma = robust_sigma(inside_points) if len(inside_points) >= 30 else 0.0
+    if noise_sigmas > 0:
+        tolerance_m = max(tolerance_m, noise_sigmas * lid_sigma)
     lid = deviation <= tolerance_m
+    if road_step is not None:
+        # a point nearer the road's level than the lid's is not the lid's, where noise tells the two apart
+        # (a lid 7 mm down seen at 57 deg: beyond its far rim the frame, within 1 cm, read 1.3 % large)
+        step = road_step(near_xy)
+        apart = np.abs(step) >= max(2.0 * top_m, noise_sigmas * lid_sigma)
+        lid &= ~apart | (np.where(step > 0, signed, -signed) <= np.minimum(tolerance_m, 0.5 * np.abs(step)))
     sector = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
     bins = np.arange(circle.radius_m - band_m - inward_m, circle.radius_m + band_m + bin_m, bin_m)
     nb = len(bins)

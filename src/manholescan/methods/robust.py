@@ -221,7 +221,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
                     points, whole, lambda xy: road.at(xy) + lid_plane.at(xy), circle,
                     tolerance_m=max(0.01, cfg.robust_lid_tolerance_m), top_m=cfg.robust_rim_top_m,
                     stop_share=cfg.robust_rim_stop_share, skip=skip, noise_sigmas=cfg.robust_noise_sigmas,
-                    inward_m=blur_m,
+                    inward_m=blur_m, road_step=lambda xy: -lid_plane.at(xy),
                 )
                 ring_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
             shape, outline_xy = "circle", ring_xy
