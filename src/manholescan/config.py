@@ -69,6 +69,7 @@ class Config:
     robust_min_points_per_cell: float = 4.0
     robust_max_height_m: float = 0.5
     robust_object_threshold_m: float = 0.008
+    robust_lid_floor_m: float = 0.004
     robust_min_object_area_m2: float = 0.001
     robust_ring_inner_m: float = 0.10
     robust_ring_outer_m: float = 0.35
@@ -145,7 +146,7 @@ def _check(cfg: Config) -> Config:
         "dbscan_min_points", "sf_gamma_m", "sf_max_iterations", "cover_radius_max_m",
         "robust_plane_sample_points", "robust_plane_threshold_m", "robust_plane_iterations", "robust_cell_m",
         "robust_min_points_per_cell",
-        "robust_max_height_m", "robust_object_threshold_m", "robust_min_object_area_m2", "robust_ring_outer_m",
+        "robust_max_height_m", "robust_object_threshold_m", "robust_lid_floor_m", "robust_min_object_area_m2", "robust_ring_outer_m",
         "robust_lid_tolerance_m", "robust_circle_max_rms_fraction", "square_side_max_m", "robust_rim_top_m",
         "robust_gap_sigmas", "robust_noise_sigmas", "robust_other_sigmas", "robust_kerb_min_m", "robust_kerb_max_m",
         "robust_smooth_m", "robust_smooth_circle_rms_fraction", "robust_ring_block_m",

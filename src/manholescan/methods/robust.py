@@ -613,7 +613,7 @@ def off_road_regions(grid: HeightGrid, height: np.ndarray, threshold: float,
 
 
 def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: float, cfg: Config,
-                           points: PointHeights | None, blur_cells: int = 0) -> Region | None:
+                           points: PointHeights | None, blur_cells: int = 0, candidate=None) -> Region | None:
     """A lid under the noise-scaled threshold, sought beyond a lower ``threshold``: only a cover counts.
 
     The border band's noise holds the road's undulation and slow depth errors as well as the cells'
@@ -621,7 +621,8 @@ def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: floa
     its outline, size and plane, so it is sought over the cells beyond the cells' own noise
     (``cell_scatter``), and only a cover is kept. On a map smoothed over ``blur_cells`` a region beyond
     the threshold is the lid's core: it is grown, within the blur, over the cells beyond half its level
-    above the road around it (a blurred step is at its half height).
+    above the road around it (a blurred step is at its half height). ``candidate(comp)``, if given, tells
+    which regions are worth measuring.
     """
     _, _, labels, order = off_road_regions(grid, height, threshold, cfg)
     big = np.isin(labels, order)
@@ -629,7 +630,7 @@ def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: floa
     min_cells = _min_lid_hull_cells(grid, cfg)
     for lab in order:
         comp = labels == lab
-        if hull_cell_count(comp) < min_cells:
+        if hull_cell_count(comp) < min_cells or (candidate is not None and not candidate(comp)):
             continue
         if blur_cells:
             comp = _grown_to_half_level(grid, height, comp, blur_cells)
@@ -638,6 +639,34 @@ def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: floa
         if region is not None and region.obj.type == "manhole_cover":
             return region
     return None
+
+
+def _cover_below_the_floor(grid: HeightGrid, height: np.ndarray, band: np.ndarray, taken: np.ndarray, cfg: Config,
+                           points: PointHeights | None) -> Region | None:
+    """A lid 4-8 mm off the road without a gap, sought beyond ``robust_lid_floor_m`` or 3 cell sigmas: only a cover.
+
+    The object threshold keeps the road's few-mm undulation out of the regions; a lid is told from it by
+    its outline, size and plane, as under the noise (``_cover_under_the_noise``). Sought only where the
+    cells' own scatter (``cell_scatter``) puts that threshold under the object threshold. Each measure
+    costs milliseconds, so only regions clear of the objects found at twice the object threshold or more
+    (``taken``; a lid straddling the threshold left a piece of 0.8-1.2 cm, which this region may hold)
+    and whose edge is roughly a lid-sized circle are measured: within a third of its radius (lids 1-25 %
+    with the junk their region picks up, a square 6 %; a bare road's undulation blob at 4 mm 44 %).
+    """
+    scatter = cell_scatter(height, grid.valid, band)
+    threshold = max(cfg.robust_lid_floor_m, cfg.robust_noise_sigmas * scatter)
+    if threshold >= cfg.robust_object_threshold_m:
+        return None
+    largest_m = max(cfg.cover_radius_max_m, cfg.square_side_max_m / np.sqrt(2.0)) + grid.cell_m
+
+    def lid_like(comp: np.ndarray) -> bool:
+        if (comp & taken).any():
+            return False
+        circle = CircleModel.from_estimate(edge_midpoints(grid, comp))
+        return (circle is not None and 0.75 * cfg.robust_cover_radius_min_m <= circle.radius_m <= 1.25 * largest_m
+                and circle.rms_m <= circle.radius_m / 3.0)
+
+    return _cover_under_the_noise(grid, height, threshold, cfg, points, candidate=lid_like)
 
 
 def _grown_to_half_level(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, blur_cells: int) -> np.ndarray:
@@ -811,6 +840,15 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
                 flush = _cover_from_gap_ring(grid, height, big, cfg, points)
             if flush is not None:
                 regions = _with_cover(regions, flush)
+        if not any(r.obj.type == "manhole_cover" for r in regions):
+            # a lid without a gap standing under the object threshold, where the cells are quiet enough to show it
+            taken = np.zeros(grid.count.shape, dtype=bool)
+            for region in regions:
+                if region.obj.height_m >= 2 * cfg.robust_object_threshold_m:
+                    taken |= region.cells
+            below = _cover_below_the_floor(grid, height, band, taken, cfg, points)
+            if below is not None:
+                regions = _with_cover(regions, below)
         for region in regions:
             if region.obj.type == "other" and region.obj.height_m >= cfg.robust_kerb_min_m:
                 _mark_kerb(grid, height, region, cfg)
