@@ -121,6 +121,13 @@ def test_height_errors(ev):
     assert ev.height_by_band["over 5 cm"].relative_pct.mean == pytest.approx(10.0)
 
 
+def test_other_objects_heights_only_where_reported_as_other(ev):
+    # e: other 5.0 read as other 5.1 (2 %); c (a cover read as other) is not an other object
+    assert ev.other_height_pct.n == 1 and ev.other_height_pct.median == pytest.approx(2.0)
+    assert ev.other_within_budget == 1
+    assert ev.to_dict()["other_height_error"]["within_budget"] == 1
+
+
 def test_timing(ev):
     t = ev.timing  # 1..9 (the error row counts, the unknown file does not)
     assert t.n == 9 and t.mean == pytest.approx(5.0) and t.median == pytest.approx(5.0)

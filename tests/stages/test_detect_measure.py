@@ -52,3 +52,32 @@ def test_extreme_height_does_not_double_count_a_cluster_below_the_plane():
     assert extreme_height_m(np.array([0.02, -0.015]))[0] == pytest.approx(0.035)
     assert extreme_height_m(np.array([0.01, 0.03]))[0] == pytest.approx(0.03)
     assert extreme_height_m(np.array([]))[0] == 0.0
+
+
+def _box_map(noise_m, seed=0, top_m=0.05):
+    """A 60 x 60 cell map: a 30 x 30 cell flat top ``top_m`` high on a road at 0, cell noise ``noise_m``."""
+    level = np.random.default_rng(seed).normal(0.0, noise_m, (60, 60))
+    core = np.zeros((60, 60), dtype=bool)
+    core[15:45, 15:45] = True
+    level[core] += top_m
+    return level, core
+
+
+@pytest.mark.parametrize("noise_m", [0.001, 0.003])
+def test_top_level_reads_a_flat_top_where_the_98th_percentile_stands_two_sigmas_above(noise_m):
+    from manholescan.measure.height import top_level
+
+    level, core = _box_map(noise_m)
+    q98 = float(np.quantile(level[core], 0.98))
+    assert q98 - 0.05 > 1.8 * noise_m  # the quantile's noise bias (what the height read before)
+    assert abs(top_level(level, core, q98, 3.0) - 0.05) < 0.35 * noise_m
+
+
+def test_top_level_keeps_a_small_lump_and_never_rises_above_the_quantile():
+    from manholescan.measure.height import top_level
+
+    level, core = _box_map(0.001, top_m=0.03)
+    level[20:26, 20:26] += 0.02  # a 6 x 6 cell lump 5 cm high on the 3 cm top (4 % of the core)
+    q98 = float(np.quantile(level[core], 0.98))
+    top = top_level(level, core, q98, 3.0)
+    assert top <= q98 and abs(top - 0.05) < 0.002

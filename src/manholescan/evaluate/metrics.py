@@ -230,6 +230,14 @@ class SceneScore:
             return None
         return 100.0 * e / self.true_height_cm
 
+    @property
+    def other_rel_error_pct(self) -> float | None:
+        """Relative height error (%) of an other object reported as other (true height 1 cm and more)."""
+        if (self.truth_type != "other" or not self.ok or self.pred_type != "other" or self.height_cm is None
+                or self.true_height_cm < MIN_RELATIVE_CM):
+            return None
+        return 100.0 * abs(self.height_cm - self.true_height_cm) / self.true_height_cm
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "id": self.id, "file": self.file, "truth_type": self.truth_type,
@@ -433,6 +441,16 @@ class Evaluation:
         return tuple(s for s in self.scores if s.is_cover)
 
     @property
+    def other_height_pct(self) -> Stats:
+        """Relative height errors (%) of the other objects reported as other (true height 1 cm and more)."""
+        return Stats.of(s.other_rel_error_pct for s in self.scores if s.other_rel_error_pct is not None)
+
+    @property
+    def other_within_budget(self) -> int:
+        """How many of those are within BUDGET_PCT."""
+        return sum(1 for s in self.scores if s.other_rel_error_pct is not None and s.other_rel_error_pct <= BUDGET_PCT)
+
+    @property
     def errors(self) -> tuple[SceneScore, ...]:
         return tuple(s for s in self.scores if s.outcome == ERROR)
 
@@ -481,6 +499,8 @@ class Evaluation:
             "confusion": self.confusion.to_dict(),
             "height_error": self.height.to_dict(),
             "height_error_by_band": {k: v.to_dict() for k, v in self.height_by_band.items()},
+            "other_height_error": {"relative_pct": self.other_height_pct.to_dict(), "budget_pct": BUDGET_PCT,
+                                   "within_budget": self.other_within_budget},
             "timing_s": self.timing.to_dict(),
             "timing_s_by_method": {k: v.to_dict() for k, v in self.timing_by_method.items()},
             "errors": [{"id": s.id, "file": s.file, "error": s.error} for s in self.errors],

@@ -104,6 +104,12 @@ def _acc_cells(a: Accuracy) -> list[str]:
             _pct(a.both_accuracy)]
 
 
+def _other_fraction(e: Evaluation) -> float | None:
+    """Share of the other objects' heights within the budget (None without any)."""
+    n = e.other_height_pct.n
+    return e.other_within_budget / n if n else None
+
+
 def _height_cells(h: HeightError) -> list[str]:
     return [_frac(h.measured, h.covers), _num(h.absolute_cm.mean), _num(h.absolute_cm.median), _num(h.absolute_cm.max),
             _num(h.relative_pct.mean, 1), _num(h.relative_pct.median, 1), _num(h.relative_pct.max, 1),
@@ -154,6 +160,10 @@ def markdown_report(evaluation: Evaluation, *, title: str = "", paper_reference:
         [f"cover heights within the {BUDGET_PCT:g} % budget", f"{_pct(h.within_budget_fraction, 0)} "
          f"({_frac(h.within_budget, h.relative_pct.n)})", "12/12" if paper else ""],
         ["mean height bias, measured − true (cm)", _num(h.bias_cm, 2), ""],
+        ["other objects' height error, median / max (%) (reported as other, 1 cm and more)",
+         f"{_num(e.other_height_pct.median, 1)} / {_num(e.other_height_pct.max, 1)}", ""],
+        [f"other objects' heights within {BUDGET_PCT:g} %",
+         f"{_pct(_other_fraction(e), 0)} ({_frac(e.other_within_budget, e.other_height_pct.n)})", ""],
         ["seconds per scan, mean / median / p90",
          f"{_num(e.timing.mean)} / {_num(e.timing.median)} / {_num(e.timing.p90)}",
          f"{PAPER['seconds_per_cloud']['DBSCAN+SF']:.2f} (mean, Table 2)" if paper else ""],
@@ -306,6 +316,9 @@ def compare_markdown(evaluations: Mapping[str, Evaluation], *, paper: bool = Tru
                       f"{_num(e.height.relative_pct.max, 1)}",
             "{:.1f}-{:.1f} % (12 covers)".format(*PAPER["relative_error_pct"])),
         row(f"cover heights within {BUDGET_PCT:g} %", lambda e: _pct(e.height.within_budget_fraction, 0), "all (12/12)"),
+        row("other objects' height error, median / max (%)",
+            lambda e: f"{_num(e.other_height_pct.median, 1)} / {_num(e.other_height_pct.max, 1)}", ""),
+        row(f"other objects' heights within {BUDGET_PCT:g} %", lambda e: _pct(_other_fraction(e), 0), ""),
         row("seconds per scan, mean", lambda e: _num(e.timing.mean), f"{PAPER['seconds_per_cloud']['DBSCAN+SF']:.2f}"),
         row("seconds per scan, median / p90", lambda e: f"{_num(e.timing.median)} / {_num(e.timing.p90)}", ""),
     ]

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage
+
+from .._stats import robust_sigma
+from ..segment.cells import bounding_window
 
 
 def extreme_height_m(heights_m: np.ndarray) -> tuple[float, float, float]:
@@ -18,3 +22,18 @@ def extreme_height_m(heights_m: np.ndarray) -> tuple[float, float, float]:
         return 0.0, 0.0, 0.0
     highest, lowest = float(h.max()), float(h.min())
     return max(0.0, highest) + max(0.0, -lowest), highest, lowest
+
+
+def top_level(level: np.ndarray, core: np.ndarray, top_quantile_m: float, sigmas: float) -> float:
+    """An object's top (robust method, step 10): the median of its core cells within ``sigmas`` cell sigmas below its top quantile.
+
+    The cell sigma is the robust sigma of the core cells about their 3 x 3 median (the cells' own scatter,
+    slopes removed). On a flat top the 98th percentile of hundreds of noisy cell means stands about two
+    sigmas above it; the cells within three sigmas below that are the top's, and their median its level.
+    Never above the quantile.
+    """
+    win = bounding_window(core, 1)
+    scatter = (level[win] - ndimage.median_filter(level[win], size=3))[core[win]]
+    values = level[win][core[win]]
+    top = values[values >= top_quantile_m - sigmas * robust_sigma(scatter)]
+    return min(float(np.median(top)), top_quantile_m) if len(top) else top_quantile_m

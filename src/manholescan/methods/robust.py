@@ -23,6 +23,7 @@ from ..detect.rim import (PointHeights, edge_midpoints, occluded_sectors, refine
                           rim_coverage_deg)
 from ..detect.ring import RingVote, block_any, outline_distance, strongest_ring, strongest_square
 from ..detect.shapes import CircleModel, RectangleModel
+from ..measure.height import top_level
 from ..measure.planes import LocalPlane, fit_height_plane
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
 from ..segment.cells import (EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, hull_share,
@@ -277,6 +278,10 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     # below the floor by noise and roughness alone; 2 % of the core is a few cells even on a small lump
     highest = float(max(np.quantile(core_values, 1.0 - cfg.robust_other_quantile), 0.0))
     lowest = float(min(np.quantile(low_values, cfg.robust_other_quantile), 0.0))
+    # whether it stands out of the noise is judged on those; its top is read as the level of its top cells
+    detected_m = max(0.0, highest) + max(0.0, -lowest)
+    if core.any() and highest > 0:
+        highest = max(top_level(level, core, highest, cfg.robust_noise_sigmas), 0.0)
     # the road's noise around the object: its ring's residual, or the frame's border noise if larger (the
     # ring leaves out the other regions, which on a noisy road are the noise's own highest blobs)
     noise = max(road.sigma_m, 0.0 if points is None else points.noise_m)
@@ -294,7 +299,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         shape="irregular", noise_m=noise,
         # noise blobs of a far, noisy road stand a few of its sigmas high and are a few cells across; an
         # object as large as a lid is not noise, whatever the ratio
-        within_noise=bool(max(0.0, highest) + max(0.0, -lowest) < cfg.robust_other_sigmas * noise
+        within_noise=bool(detected_m < cfg.robust_other_sigmas * noise
                           and len(region_ij) * cell * cell < np.pi * cfg.robust_cover_radius_min_m**2),
     )
     return Region(filled, obj, lid)
