@@ -25,12 +25,12 @@ def extreme_height_m(heights_m: np.ndarray) -> tuple[float, float, float]:
 
 
 def top_level(level: np.ndarray, core: np.ndarray, top_quantile_m: float, sigmas: float) -> float:
-    """An object's top (robust method, step 10): the median of its core cells within ``sigmas`` cell sigmas below its top quantile.
+    """An object's top level (robust method, step 10): the median of its core cells near its top quantile.
 
-    The cell sigma is the robust sigma of the core cells about their 3 x 3 median (the cells' own scatter,
-    slopes removed). On a flat top the 98th percentile of hundreds of noisy cell means stands about two
-    sigmas above it; the cells within three sigmas below that are the top's, and their median its level.
-    Never above the quantile.
+    Those are the cells within ``sigmas`` cell sigmas below ``top_quantile_m``; the cell sigma is the robust
+    sigma of the core cells about their 3 x 3 median (the cells' own scatter, slopes removed). On a flat
+    top the 98th percentile of hundreds of noisy cell means stands about two sigmas above it; the cells
+    within three sigmas below that are the top's, and their median is its level. Never above the quantile.
     """
     win = bounding_window(core, 1)
     scatter = (level[win] - ndimage.median_filter(level[win], size=3))[core[win]]
