@@ -437,6 +437,30 @@ def geometry_table(run, truth_csv: Path) -> list[str]:
     return geometry_markdown(circle_errors(run.results_csv, truth_csv))
 
 
+def geometry_by_sensor(run, truth_csv: Path, extras: dict) -> list[str]:
+    """Centre and diameter within target by the scene's resolution and the lid's range (the sampling)."""
+    from manholescan.benchmark import circle_errors
+    from manholescan.evaluate import load_csv
+
+    errors = circle_errors(run.results_csv, truth_csv)
+    if not errors:
+        return []
+    depth = {row["file"]: float(row["cover_cz_m"]) for row in load_csv(truth_csv)}
+    groups: dict[str, list[tuple[float, float]]] = {}
+    for name, (centre_mm, diameter_pct) in errors.items():
+        resolution = extras.get(name, {}).get("resolution", "?")
+        near = "lid under 1.3 m away" if depth.get(name, math.inf) < 1.3 else "lid 1.3 m away or more"
+        for key in (resolution, near):
+            groups.setdefault(key, []).append((centre_mm, abs(diameter_pct)))
+    rows = ["| group | circles | centre within 10 mm | diameter within 1 % | median diameter error (%) |",
+            "|---|---:|---:|---:|---:|"]
+    for key in sorted(groups, key=lambda k: (not k[0].isdigit(), k)):
+        c, d = np.array(groups[key]).T
+        rows.append(f"| {key} | {len(c)} | {(c <= 10).mean():.0%} | {(d <= 1).mean():.0%} | {np.median(d):.2f} |")
+    return ["By resolution and range (the lid's depth from the camera; the rim is sampled every 2-5 mm):", "",
+            *rows]
+
+
 def standard_figures(results: Path = HERE / "RESULTS.md") -> str:
     """Robust's figures on the standard benchmark, read from benchmarks/RESULTS.md's side-by-side table."""
     wanted = {"anomaly-type accuracy": "type accuracy {} strict",
@@ -642,6 +666,8 @@ def main(argv: list[str] | None = None) -> int:
         "### Cover geometry of `--method robust`",
         "",
         *geometry_table(runs["robust"], truth),
+        "",
+        *geometry_by_sensor(runs["robust"], truth, extras),
         "",
     ]
     if "paper" in runs:

@@ -45,3 +45,24 @@ def test_heights_against_the_reference_in_view():
     assert lines[4] == "| the truth's ring (the score above) | 3 | 1.0 % | 10.0 % | 67% |"
     assert lines[5] == "| its part in view | 2 | 1.6 % | 2.2 % | 100% |"  # c's ring is under 3 % seen
     assert lines[-1].endswith(": b (20 % of the ring seen: 10.0 % / 2.2 %).")
+
+
+def test_generalisation_geometry_by_resolution_and_range(tmp_path, generalisation):
+    """benchmarks/generalisation.py splits the circles by the scene's resolution and the lid's range."""
+    from types import SimpleNamespace
+
+    (tmp_path / "truth.csv").write_text(TRUTH.replace("b,b.ply,manhole_cover,False,0.0,0.0,1.0",
+                                                      "b,b.ply,manhole_cover,False,0.0,0.0,1.5"))
+    rows = ["file,report"]
+    for name, centre, radius in (("a", [0.003, 0.004, 1.0], 0.3027), ("b", [0.0, 0.02, 1.5], 0.2946)):
+        report = {"objects": [{"type": "manhole_cover", "shape": "circle", "centre_m": centre, "radius_m": radius}]}
+        (tmp_path / f"{name}.json").write_text(json.dumps(report))
+        rows.append(f"/data/{name}.ply,{name}.json")
+    (tmp_path / "results.csv").write_text("\n".join(rows) + "\n")
+    extras = {"a.ply": {"resolution": "640x480"}, "b.ply": {"resolution": "320x240"}}
+    lines = generalisation.geometry_by_sensor(SimpleNamespace(results_csv=tmp_path / "results.csv"),
+                                              tmp_path / "truth.csv", extras)
+    table = [line for line in lines if line.startswith("| ") and "group" not in line]
+    assert table == ["| 320x240 | 1 | 0% | 0% | 1.80 |", "| 640x480 | 1 | 100% | 100% | 0.90 |",
+                     "| lid 1.3 m away or more | 1 | 0% | 0% | 1.80 |",
+                     "| lid under 1.3 m away | 1 | 100% | 100% | 0.90 |"]

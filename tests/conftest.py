@@ -1,4 +1,4 @@
-"""Shared fixtures of the robust method's tests."""
+"""Shared fixtures: benchmarks/generalisation.py as a module."""
 
 import importlib.util
 import sys
@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "generalisation.py"
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "generalisation.py"
 
 
 @pytest.fixture(scope="session")
