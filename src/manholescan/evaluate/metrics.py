@@ -441,14 +441,18 @@ class Evaluation:
         return tuple(s for s in self.scores if s.is_cover)
 
     @property
+    def _other_errors(self) -> list[float]:
+        return [e for e in (s.other_rel_error_pct for s in self.scores) if e is not None]
+
+    @property
     def other_height_pct(self) -> Stats:
         """Relative height errors (%) of the other objects reported as other (true height 1 cm and more)."""
-        return Stats.of(s.other_rel_error_pct for s in self.scores if s.other_rel_error_pct is not None)
+        return Stats.of(self._other_errors)
 
     @property
     def other_within_budget(self) -> int:
         """How many of those are within BUDGET_PCT."""
-        return sum(1 for s in self.scores if s.other_rel_error_pct is not None and s.other_rel_error_pct <= BUDGET_PCT)
+        return sum(e <= BUDGET_PCT for e in self._other_errors)
 
     @property
     def errors(self) -> tuple[SceneScore, ...]:

@@ -212,17 +212,20 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         )
         if is_circle:
             if points is not None:
+                def road_step(xy: np.ndarray) -> np.ndarray:  # the road's level less the lid's (> 0: sunk)
+                    return -lid_plane.at(xy)
+
                 skip = None
                 if points.camera is not None:
                     skip = occluded_sectors(
-                        points.camera, circle.centre, circle.radius_m, lambda xy: -lid_plane.at(xy),
+                        points.camera, circle.centre, circle.radius_m, road_step,
                         lambda xy: road.at(xy) + _reference_heights(points, xy),
                     )
                 circle = refine_circle_on_points(
                     points, whole, lambda xy: road.at(xy) + lid_plane.at(xy), circle,
                     tolerance_m=max(0.01, cfg.robust_lid_tolerance_m), top_m=cfg.robust_rim_top_m,
                     stop_share=cfg.robust_rim_stop_share, skip=skip, noise_sigmas=cfg.robust_noise_sigmas,
-                    inward_m=blur_m, road_step=lambda xy: -lid_plane.at(xy),
+                    inward_m=blur_m, road_step=road_step,
                 )
                 ring_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
             shape, outline_xy = "circle", ring_xy
@@ -646,22 +649,25 @@ def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: floa
     return None
 
 
-def _cover_below_the_floor(grid: HeightGrid, height: np.ndarray, band: np.ndarray, taken: np.ndarray, cfg: Config,
-                           points: PointHeights | None) -> Region | None:
+def _cover_below_the_floor(grid: HeightGrid, height: np.ndarray, scatter: float, regions: list[Region],
+                           cfg: Config, points: PointHeights | None) -> Region | None:
     """A lid 4-8 mm off the road without a gap, sought beyond ``robust_lid_floor_m`` or 3 cell sigmas: only a cover.
 
     The object threshold keeps the road's few-mm undulation out of the regions; a lid is told from it by
     its outline, size and plane, as under the noise (``_cover_under_the_noise``). Sought only where the
-    cells' own scatter (``cell_scatter``) puts that threshold under the object threshold. Each measure
-    costs milliseconds, so only regions clear of the objects found at twice the object threshold or more
-    (``taken``; a lid straddling the threshold left a piece of 0.8-1.2 cm, which this region may hold)
+    cells' own scatter (``scatter``: ``cell_scatter``) puts that threshold under the object threshold. Each
+    measure costs milliseconds, so only regions clear of the ``regions`` found at twice the object threshold
+    or more (a lid straddling the threshold left a piece of 0.8-1.2 cm, which this region may hold)
     and whose edge is roughly a lid-sized circle are measured: within a third of its radius (lids 1-25 %
     with the junk their region picks up, a square 6 %; a bare road's undulation blob at 4 mm 44 %).
     """
-    scatter = cell_scatter(height, grid.valid, band)
     threshold = max(cfg.robust_lid_floor_m, cfg.robust_noise_sigmas * scatter)
     if threshold >= cfg.robust_object_threshold_m:
         return None
+    taken = np.zeros(grid.count.shape, dtype=bool)
+    for region in regions:
+        if region.obj.height_m >= 2 * cfg.robust_object_threshold_m:
+            taken |= region.cells
     largest_m = max(cfg.cover_radius_max_m, cfg.square_side_max_m / np.sqrt(2.0)) + grid.cell_m
 
     def lid_like(comp: np.ndarray) -> bool:
@@ -826,6 +832,7 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
         regions = _merge_split_lids(grid, height, regions, big, cfg, points)
         # a lid under the threshold that the noise sets: sought against its cell-to-cell part alone (the
         # band's noise less the road's slow shape: a cell about its neighbours)
+        scatter = None  # the cells' own scatter, once, for the searches below the threshold
         if not any(r.obj.type == "manhole_cover" for r in regions) and threshold > cfg.robust_object_threshold_m:
             scatter = cell_scatter(height, grid.valid, band)
             low_threshold = max(cfg.robust_object_threshold_m, cfg.robust_noise_sigmas * scatter)
@@ -847,11 +854,8 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
                 regions = _with_cover(regions, flush)
         if not any(r.obj.type == "manhole_cover" for r in regions):
             # a lid without a gap standing under the object threshold, where the cells are quiet enough to show it
-            taken = np.zeros(grid.count.shape, dtype=bool)
-            for region in regions:
-                if region.obj.height_m >= 2 * cfg.robust_object_threshold_m:
-                    taken |= region.cells
-            below = _cover_below_the_floor(grid, height, band, taken, cfg, points)
+            scatter = cell_scatter(height, grid.valid, band) if scatter is None else scatter
+            below = _cover_below_the_floor(grid, height, scatter, regions, cfg, points)
             if below is not None:
                 regions = _with_cover(regions, below)
         for region in regions:
