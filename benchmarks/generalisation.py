@@ -432,9 +432,10 @@ def _num(text) -> str:
 
 
 def geometry_table(run, truth_csv: Path) -> list[str]:
-    from manholescan.benchmark import circle_errors, geometry_markdown
+    from manholescan.benchmark import circle_errors, geometry_markdown, square_errors
 
-    return geometry_markdown(circle_errors(run.results_csv, truth_csv))
+    return geometry_markdown(circle_errors(run.results_csv, truth_csv),
+                             squares=square_errors(run.results_csv, truth_csv))
 
 
 def geometry_by_sensor(run, truth_csv: Path, extras: dict) -> list[str]:

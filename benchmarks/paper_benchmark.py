@@ -19,7 +19,7 @@ from pathlib import Path
 from manholescan import Config, __version__
 from manholescan.benchmark import (BENCHMARK_SCENES, BENCHMARK_SEED, BenchmarkRun, circle_errors,
                                    ensure_dataset, geometry_markdown, run_on_dataset, seen_reference_markdown,
-                                   seen_references)
+                                   seen_references, square_errors)
 from manholescan.evaluate import compare_markdown, evaluate, load_csv, write_report
 from manholescan.evaluate.tables import markdown_report
 
@@ -42,8 +42,9 @@ def failure_lines(run, limit: int = 40) -> list[str]:
 
 
 def geometry_lines(run, truth_csv: Path) -> list[str]:
-    """Cover centre and diameter against the truth, for circular covers fully in view that were found."""
-    return geometry_markdown(circle_errors(run.results_csv, truth_csv))
+    """Cover centre and diameter (circles) or side (squares) against the truth, for covers fully in view that were found."""
+    return geometry_markdown(circle_errors(run.results_csv, truth_csv),
+                             squares=square_errors(run.results_csv, truth_csv))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -62,48 +62,65 @@ def circle_errors(results_csv: Path, truth_csv: Path) -> dict[str, tuple[float, 
 
     Circular covers fully in view only (the truth's ``partial`` False), read from each row's JSON report.
     """
+    return _outline_errors(results_csv, truth_csv, "circle")
+
+
+def square_errors(results_csv: Path, truth_csv: Path) -> dict[str, tuple[float, float]]:
+    """Scan file name -> (centre error mm, signed side error %) of the first square found, square covers fully in view."""
+    return _outline_errors(results_csv, truth_csv, "square")
+
+
+def _outline_errors(results_csv: Path, truth_csv: Path, shape: str) -> dict[str, tuple[float, float]]:
+    """Centre and size errors of the first cover of ``shape`` ("circle": radius, "square": side) found."""
     import json
 
     import numpy as np
 
+    kind, size = {"circle": ("manhole_cover", "radius_m"), "square": ("square_cover", "side_m")}[shape]
     truth = {row["file"]: row for row in load_csv(truth_csv)}
     out = {}
     for row in load_csv(results_csv):
         t = truth.get(Path(row["file"]).name)
-        if not t or not row.get("report") or t["anomaly_type"] != "manhole_cover" or t["partial"] == "True":
+        if not t or not row.get("report") or t["anomaly_type"] != kind or t["partial"] == "True":
             continue
         report = json.loads((results_csv.parent / row["report"]).read_text(encoding="utf-8"))
-        circles = [o for o in report["objects"] if o["type"] == "manhole_cover" and o.get("shape") == "circle"]
-        if circles:
-            c, radius = circles[0], float(t["radius_m"])
+        found = [o for o in report["objects"] if o["type"] == "manhole_cover" and o.get("shape") == shape]
+        if found:
+            c, true_size = found[0], float(t[size])
             centre = np.array([float(t["cover_cx_m"]), float(t["cover_cy_m"]), float(t["cover_cz_m"])])
             out[t["file"]] = (1000 * float(np.linalg.norm(np.array(c["centre_m"]) - centre)),
-                              100 * (c["radius_m"] - radius) / radius)
+                              100 * (float(c[size]) - true_size) / true_size)
     return out
 
 
-def geometry_markdown(errors: dict[str, tuple[float, float]], *, listed: int = 20) -> list[str]:
-    """The centre/diameter table of ``circle_errors`` (targets 10 mm and 1 %), and the covers outside them."""
+def geometry_markdown(errors: dict[str, tuple[float, float]], *, listed: int = 20,
+                      squares: dict[str, tuple[float, float]] | None = None) -> list[str]:
+    """The centre/diameter table of ``circle_errors`` (targets 10 mm and 1 %), and the covers outside them.
+
+    With ``squares`` (``square_errors``), the square lids' centre and side follow, against the same targets.
+    """
     import numpy as np
 
-    if not errors:
-        return ["no circular cover fully in view was found"]
-    c = np.array([e[0] for e in errors.values()])
-    d = np.abs([e[1] for e in errors.values()])
-    misses = [f"{Path(name).stem} ({cm:.1f} mm, {sd:+.2f} %)" for name, (cm, sd) in errors.items()
-              if cm > 10 or abs(sd) > 1]
+    if not errors and not squares:
+        return ["no cover fully in view was found"]
+    head = ["| measure (covers fully in view, found with their shape) | n | median | 95th pct | max | within target |",
+            "|---|---:|---:|---:|---:|---:|"]
+    rows, misses = [], []
+    for shape, found, size in (("circle", errors, "diameter"), ("square", squares or {}, "side")):
+        if not found:
+            continue
+        c = np.array([e[0] for e in found.values()])
+        d = np.abs([e[1] for e in found.values()])
+        rows.append(f"| {shape}: centre error (mm, 3-D) | {len(c)} | {np.median(c):.1f} | {np.percentile(c, 95):.1f} | "
+                    f"{c.max():.1f} | {(c <= 10).mean():.0%} within 10 mm |")
+        rows.append(f"| {shape}: {size} error (%) | {len(d)} | {np.median(d):.2f} | {np.percentile(d, 95):.2f} | "
+                    f"{d.max():.2f} | {(d <= 1).mean():.0%} within 1 % |")
+        misses += [f"{Path(name).stem} ({shape}, {cm:.1f} mm, {sd:+.2f} %)" for name, (cm, sd) in found.items()
+                   if cm > 10 or abs(sd) > 1]
     more = f" and {len(misses) - listed} more" if len(misses) > listed else ""
-    return [
-        "| measure (circular covers fully in view, found as circles) | n | median | 95th pct | max | within target |",
-        "|---|---:|---:|---:|---:|---:|",
-        f"| centre error (mm, 3-D) | {len(c)} | {np.median(c):.1f} | {np.percentile(c, 95):.1f} | {c.max():.1f} | "
-        f"{(c <= 10).mean():.0%} within 10 mm |",
-        f"| diameter error (%) | {len(d)} | {np.median(d):.2f} | {np.percentile(d, 95):.2f} | {d.max():.2f} | "
-        f"{(d <= 1).mean():.0%} within 1 % |",
-        "",
-        "Outside a target (centre error, signed diameter error): "
-        + (", ".join(misses[:listed]) + more if misses else "none") + ".",
-    ]
+    return [*head, *rows, "",
+            "Outside a target (centre error, signed diameter or side error): "
+            + (", ".join(misses[:listed]) + more if misses else "none") + "."]
 
 
 def seen_references(truth_csv: Path, build) -> dict[str, tuple[float, float]]:

@@ -28,7 +28,34 @@ def test_circle_errors_and_the_covers_outside_a_target(tmp_path):
     assert abs(errors["b.ply"][0] - 20.0) < 1e-9 and abs(errors["b.ply"][1] + 1.8) < 1e-9
     lines = geometry_markdown(errors)
     assert "50% within 10 mm" in lines[2] and "50% within 1 %" in lines[3]
-    assert lines[-1] == "Outside a target (centre error, signed diameter error): b (20.0 mm, -1.80 %)."
+    assert lines[-1] == "Outside a target (centre error, signed diameter or side error): b (circle, 20.0 mm, -1.80 %)."
+
+
+def test_square_errors_score_the_side_of_squares_fully_in_view(tmp_path):
+    from manholescan.benchmark import square_errors
+
+    (tmp_path / "truth.csv").write_text(
+        "scene,file,anomaly_type,partial,cover_cx_m,cover_cy_m,cover_cz_m,radius_m,side_m\n"
+        "s,s.ply,square_cover,False,0.0,0.0,1.0,0.300000,0.600000\n"
+        "t,t.ply,square_cover,True,0.0,0.0,1.0,0.300000,0.600000\n"
+        "u,u.ply,square_cover,False,0.0,0.0,1.0,0.300000,0.600000\n"
+        "a,a.ply,manhole_cover,False,0.0,0.0,1.0,0.300000,nan\n")
+    objects = {"s": {"shape": "square", "side_m": 0.618, "centre_m": [0.0, 0.003, 1.004]},
+               "t": {"shape": "square", "side_m": 0.6, "centre_m": [0.0, 0.0, 1.0]},
+               "u": {"shape": "circle", "radius_m": 0.3, "side_m": None, "centre_m": [0.0, 0.0, 1.0]},
+               "a": {"shape": "circle", "radius_m": 0.3, "side_m": None, "centre_m": [0.0, 0.0, 1.0]}}
+    rows = ["file,report"]
+    for name, obj in objects.items():
+        (tmp_path / f"{name}.json").write_text(json.dumps({"objects": [{"type": "manhole_cover", **obj}]}))
+        rows.append(f"/data/{name}.ply,{name}.json")
+    (tmp_path / "results.csv").write_text("\n".join(rows) + "\n")
+    squares = square_errors(tmp_path / "results.csv", tmp_path / "truth.csv")
+    assert set(squares) == {"s.ply"}  # t is partly out of view, u was found as a circle, a is circular
+    assert abs(squares["s.ply"][0] - 5.0) < 1e-9 and abs(squares["s.ply"][1] - 3.0) < 1e-9
+    lines = geometry_markdown(circle_errors(tmp_path / "results.csv", tmp_path / "truth.csv"), squares=squares)
+    assert lines[4].startswith("| square: centre error (mm, 3-D) | 1 | 5.0 |")
+    assert lines[5].startswith("| square: side error (%) | 1 | 3.00 |") and lines[5].endswith("| 0% within 1 % |")
+    assert lines[-1].endswith(": s (square, 5.0 mm, +3.00 %).")
 
 
 def test_heights_against_the_reference_in_view():

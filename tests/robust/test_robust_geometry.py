@@ -661,3 +661,24 @@ def test_a_real_object_in_the_frame_keeps_the_ring_proposal_out_and_decides():
     """The ring is weak evidence: beside a 6 cm block the frame is the block's (abnormal), not a flush cover's."""
     result = run_robust(_trough_ring_patch(0, box=True), CFG, z_up=True)
     assert result.status == "abnormal" and result.anomaly_type == "other", [(o.type, o.height_m) for o in result.objects]
+
+
+@pytest.mark.parametrize("offset_m", [-0.03, 0.012])
+def test_square_lid_seen_by_the_camera_keeps_its_side_within_1_percent_and_its_centre(offset_m):
+    """A square's outline is fitted through its sides' edges, then refined on the points, not drawn around its cells."""
+    from manholescan.io import Cloud
+    from manholescan.pipeline import inspect_cloud
+    from manholescan.simulate import Camera, simulate_points
+    from manholescan.simulate.catalogue import make_scene
+
+    camera = Camera(height_m=1.0, pitch_deg=70.0)
+    scene = make_scene("square_cover", np.random.default_rng(5), camera=camera, offset_m=offset_m, side_m=0.6,
+                       tilt_deg=0.0, gap_width_m=0.012, undulation_amplitude_m=0.0)
+    points, _ = simulate_points(scene, rng=np.random.default_rng(8))
+    report = inspect_cloud(Cloud(points), CFG).report
+    covers = [o for o in report.objects if o.type == "manhole_cover"]
+    assert covers and covers[0].shape == "square", [(o.type, o.shape) for o in report.objects]
+    truth = scene.truth()
+    assert abs(covers[0].side_m - truth["side_m"]) / truth["side_m"] < 0.01
+    centre = np.array([truth["cover_cx_m"], truth["cover_cy_m"], truth["cover_cz_m"]])
+    assert np.linalg.norm(np.array(covers[0].centre_m) - centre) < 0.01

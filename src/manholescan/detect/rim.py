@@ -10,7 +10,7 @@ from .._stats import robust_sigma
 from ..measure.planes import LocalPlane
 from ..segment.cells import disk_cells
 from ..segment.grid import HeightGrid
-from .shapes import CircleModel
+from .shapes import CircleModel, RectangleModel
 
 
 def edge_midpoints(grid: HeightGrid, region: np.ndarray, across: np.ndarray | None = None) -> np.ndarray:
@@ -103,19 +103,152 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
                         inner=circle.radius_m - band_m - inward_m - grid.cell_m)
     if len(cells) == 0:
         return circle
-    mask = np.zeros(grid.count.size, dtype=bool)
-    mask[cells[:, 0] * grid.count.shape[1] + cells[:, 1]] = True
-    near = np.flatnonzero(grid.per_point(mask, False))
+    near = _points_of_cells(grid, cells)
     near_xy = points.xy(near)
     d = near_xy - circle.centre
     r = np.hypot(d[:, 0], d[:, 1])
     inside = (r >= circle.radius_m - band_m - inward_m) & (r <= circle.radius_m + band_m)
     near, near_xy, d, r = near[inside], near_xy[inside], d[inside], r[inside]
+    lid, deviation = _lid_points(points, near, near_xy, lid_height, r < circle.radius_m - inward_m - 0.008,
+                                 tolerance_m=tolerance_m, top_m=top_m, noise_sigmas=noise_sigmas,
+                                 road_step=road_step)
+    sector = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
+    rows, edge_r = _lid_extents(r, sector, lid, deviation <= top_m, sectors,
+                                circle.radius_m - band_m - inward_m, circle.radius_m + band_m, bin_m=bin_m,
+                                stop_share=stop_share, inner_bins=inner_bins, skip=skip, wedge=True)
+    angle = -np.pi + (rows + 0.5) * 2 * np.pi / sectors
+    edges = circle.centre + edge_r[:, None] * np.c_[np.cos(angle), np.sin(angle)]
+    if len(edges) < sectors // 3:
+        return circle
+    refined = CircleModel.from_estimate(edges)
+    if refined is None or abs(refined.radius_m - circle.radius_m) > band_m + inward_m:
+        return circle
+    return refined
+
+
+@dataclass(frozen=True)
+class RectangleStrips:
+    """A rectangle's four sides cut into strips: per side (0-3) its outward normal, tangent, offset from the
+    centre, first strip, number of strips and strip length; strips are numbered side by side."""
+
+    rect: RectangleModel
+    normal: np.ndarray  # (4, 2)
+    tangent: np.ndarray  # (4, 2)
+    offset_m: np.ndarray  # (4,)
+    first: np.ndarray  # (4,)
+    count: np.ndarray  # (4,)
+    strip_m: np.ndarray  # (4,)
+
+    @property
+    def side(self) -> np.ndarray:
+        """The side of each strip."""
+        return np.repeat(np.arange(4), self.count)
+
+    @property
+    def middle_m(self) -> np.ndarray:
+        """Each strip's middle along its side, from the side's middle."""
+        return np.concatenate([(np.arange(n) + 0.5 - 0.5 * n) * length for n, length in zip(self.count, self.strip_m)])
+
+    def rim(self) -> np.ndarray:
+        """The middle of each strip on the rectangle's outline (K, 2)."""
+        side = self.side
+        return (self.rect.centre + self.offset_m[side, None] * self.normal[side]
+                + self.middle_m[:, None] * self.tangent[side])
+
+
+def rectangle_strips(rect: RectangleModel, *, strip_m: float = 0.025, corner_m: float = 0.03) -> RectangleStrips:
+    """A rectangle's sides cut into strips about ``strip_m`` long, ``corner_m`` clear of the corners (where two sides meet)."""
+    c, s = np.cos(rect.angle_rad), np.sin(rect.angle_rad)
+    axes = np.array([[c, s], [-s, c]])
+    half = np.abs((rect.corners - rect.centre) @ axes.T).max(axis=0)  # half extents along the two axes
+    normal = np.array([axes[0], axes[1], -axes[0], -axes[1]])
+    tangent = np.array([axes[1], -axes[0], -axes[1], axes[0]])
+    offset = np.array([half[0], half[1], half[0], half[1]])
+    length = np.maximum(2.0 * np.array([half[1], half[0], half[1], half[0]]) - 2.0 * corner_m, 0.0)
+    count = (length // strip_m).astype(np.int64)
+    first = np.r_[0, np.cumsum(count)[:-1]]
+    return RectangleStrips(rect, normal, tangent, offset, first, count, length / np.maximum(count, 1))
+
+
+def refine_rectangle_on_points(points: PointHeights, grid: HeightGrid, lid_height, rect: RectangleModel, *,
+                               band_m: float = 0.02, tolerance_m: float = 0.01, top_m: float = 0.003,
+                               stop_share: float = 0.25, bin_m: float = 0.002, inner_bins: int = 5,
+                               skip_at=None, noise_sigmas: float = 3.0, inward_m: float = 0.0,
+                               road_step=None) -> RectangleModel:
+    """Sub-cell outline of a square lid: how far its top surface reaches across each strip of its sides.
+
+    ``refine_circle_on_points`` with strips of the sides for sectors: in each strip (2.5 cm along a
+    side, 3 cm clear of the corners), the points within ``band_m`` of the side, taken outwards in
+    ``bin_m`` bins, end the lid at the first bin where a quarter of them are off it, and the side lies
+    where the count of points on the lid's top surface puts it (E = a + (b - a) n / n_inner across a
+    strip of constant width). ``skip_at(rim_xy, outward)`` marks the strips whose rim the camera does not
+    see (the road's edge over a sunk lid). The rectangle is then refit to those edges
+    (``RectangleModel.refit``); fewer than a third of the strips with an edge, or a side that moves by
+    more than the band, returns ``rect``.
+    """
+    strips = rectangle_strips(rect)
+    total = int(strips.count.sum())
+    if total == 0:
+        return rect
+    reach = float(np.hypot(strips.offset_m[0], strips.offset_m[1])) + band_m + grid.cell_m
+    cells = disk_cells(grid, rect.centre, reach)
+    # the cells along the outline, each with the side it lies nearest beyond (or least inside) and its strip
+    rel = grid.centres(cells) - rect.centre
+    across = rel @ strips.normal.T - strips.offset_m
+    side = np.argmax(across, axis=1)
+    beyond = across[np.arange(len(cells)), side]
+    index = np.floor(np.einsum("ij,ij->i", rel, strips.tangent[side]) / strips.strip_m[side]
+                     + 0.5 * strips.count[side]).astype(np.int64)
+    on = ((beyond >= -band_m - inward_m - grid.cell_m) & (beyond <= band_m + grid.cell_m)
+          & (index >= 0) & (index < strips.count[side]))
+    if not on.any():
+        return rect
+    strip_of_cell = np.full(grid.count.size + 1, -1, dtype=np.int64)
+    strip_of_cell[cells[on, 0] * grid.count.shape[1] + cells[on, 1]] = strips.first[side[on]] + index[on]
+    near = _points_of_cells(grid, cells[on])
+    strip = strip_of_cell[grid.cell_of[near]]
+    side = strips.side[strip]
+    beyond = ((points.x[near] - rect.centre[0]) * strips.normal[side, 0]
+              + (points.y[near] - rect.centre[1]) * strips.normal[side, 1] - strips.offset_m[side])
+    inside = (beyond >= -band_m - inward_m) & (beyond <= band_m)
+    near, beyond, strip = near[inside], beyond[inside], strip[inside]
+    near_xy = points.xy(near)
+    lid, deviation = _lid_points(points, near, near_xy, lid_height, beyond < -inward_m - 0.008,
+                                 tolerance_m=tolerance_m, top_m=top_m, noise_sigmas=noise_sigmas,
+                                 road_step=road_step)
+    skip = None if skip_at is None else skip_at(strips.rim(), strips.normal[strips.side])
+    kept, edge = _lid_extents(beyond, strip, lid, deviation <= top_m, total,
+                              -band_m - inward_m, band_m, bin_m=bin_m, stop_share=stop_share,
+                              inner_bins=inner_bins, skip=skip, wedge=False)
+    if len(kept) < total // 3:
+        return rect
+    side = strips.side[kept]
+    edges = (rect.centre + (strips.offset_m[side] + edge)[:, None] * strips.normal[side]
+             + strips.middle_m[kept, None] * strips.tangent[side])
+    refined = rect.refit(edges, min_per_side=3)
+    if refined is rect or max(abs(a - b) for a, b in zip(refined.sides_m, rect.sides_m)) > 2 * (band_m + inward_m):
+        return rect
+    return refined
+
+
+def _points_of_cells(grid: HeightGrid, cells: np.ndarray) -> np.ndarray:
+    """Indices of the points in the given cells (K, 2) of the grid."""
+    mask = np.zeros(grid.count.size, dtype=bool)
+    mask[cells[:, 0] * grid.count.shape[1] + cells[:, 1]] = True
+    return np.flatnonzero(grid.per_point(mask, False))
+
+
+def _lid_points(points: PointHeights, near: np.ndarray, near_xy: np.ndarray, lid_height, inner: np.ndarray, *,
+                tolerance_m: float, top_m: float, noise_sigmas: float, road_step) -> tuple[np.ndarray, np.ndarray]:
+    """Which points near a rim are the lid's, and their distance from its plane (see ``refine_circle_on_points``).
+
+    ``inner`` marks the points well inside the rim, whose scatter about the lid's plane widens the tolerance.
+    """
     signed = points.over_road(near, near_xy) - lid_height(near_xy)
     deviation = np.abs(signed)
     # the lid's own points scatter by the depth noise: where that is several mm (far, grazing, a noisier
     # sensor) a fixed 1 cm let noise end sectors inside the lid (7-9 mm noise: diameters 2-3 % small)
-    inside_points = signed[r < circle.radius_m - inward_m - 0.008]
+    inside_points = signed[inner]
     lid_sigma = robust_sigma(inside_points) if len(inside_points) >= 30 else 0.0
     if noise_sigmas > 0:
         tolerance_m = max(tolerance_m, noise_sigmas * lid_sigma)
@@ -126,15 +259,25 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
         step = road_step(near_xy)
         apart = np.abs(step) >= max(2.0 * top_m, noise_sigmas * lid_sigma)
         lid &= ~apart | (np.where(step > 0, signed, -signed) <= np.minimum(tolerance_m, 0.5 * np.abs(step)))
-    sector = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
-    bins = np.arange(circle.radius_m - band_m - inward_m, circle.radius_m + band_m + bin_m, bin_m)
+    return lid, deviation
+
+
+def _lid_extents(r: np.ndarray, sector: np.ndarray, lid: np.ndarray, on_top_point: np.ndarray, sectors: int,
+                 lo_m: float, hi_m: float, *, bin_m: float, stop_share: float, inner_bins: int,
+                 skip: np.ndarray | None, wedge: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Per sector (or strip), where the lid ends along ``r`` (outwards, binned from ``lo_m`` to ``hi_m``).
+
+    Returns the sectors with an edge and the edge's ``r`` (see ``refine_circle_on_points``); ``wedge``:
+    the sector widens outwards (a circle's), else a strip of constant width (a side's).
+    """
+    bins = np.arange(lo_m, hi_m + bin_m, bin_m)
     nb = len(bins)
     key = sector * nb + np.clip(np.digitize(r, bins) - 1, 0, nb - 1)
 
     def per_bin(weights=None) -> np.ndarray:
         return np.bincount(key, weights=weights, minlength=sectors * nb).reshape(sectors, nb)
 
-    total, on_lid, on_top = per_bin(), per_bin(lid), per_bin(deviation <= top_m)
+    total, on_lid, on_top = per_bin(), per_bin(lid), per_bin(on_top_point)
     off_lid = total - on_lid
     good = total > 0
     bad = good & (off_lid >= stop_share * total) & (off_lid >= 2)
@@ -167,21 +310,15 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     upto = np.where(stop == last + 1, np.minimum(stop, nb - 1), last)
     n_edge = (on_top * (column[None, :] <= upto[:, None])).sum(axis=1)
     dense = (n_inner >= 5) & good[:, :inner_bins].all(axis=1)
-    edge_r = np.sqrt(a * a + (b * b - a * a) * n_edge[rows] / np.maximum(n_inner[rows], 1))
+    share = n_edge[rows] / np.maximum(n_inner[rows], 1)
+    edge_r = np.sqrt(a * a + (b * b - a * a) * share) if wedge else a + (b - a) * share
     sparse = ~dense[rows]
     if sparse.any():  # those sectors: the farthest lid point of the last usable bin
         far = np.full(sectors * nb, -np.inf)
         np.maximum.at(far, key[lid], r[lid])
         last_far = far.reshape(sectors, nb)[rows[sparse], last[rows[sparse]]]
         edge_r[sparse] = np.where(np.isfinite(last_far), last_far, bins[last[rows[sparse]]])
-    angle = -np.pi + (rows + 0.5) * 2 * np.pi / sectors
-    edges = circle.centre + edge_r[:, None] * np.c_[np.cos(angle), np.sin(angle)]
-    if len(edges) < sectors // 3:
-        return circle
-    refined = CircleModel.from_estimate(edges)
-    if refined is None or abs(refined.radius_m - circle.radius_m) > band_m + inward_m:
-        return circle
-    return refined
+    return rows, edge_r
 
 
 def occluded_sectors(camera: np.ndarray, centre: np.ndarray, radius_m: float, depth_at, road_at, *,
@@ -195,7 +332,12 @@ def occluded_sectors(camera: np.ndarray, centre: np.ndarray, radius_m: float, de
     """
     angle = -np.pi + (np.arange(sectors) + 0.5) * 2 * np.pi / sectors
     outward = np.c_[np.cos(angle), np.sin(angle)]
-    rim = centre + radius_m * outward
+    return occluded_rim(camera, centre + radius_m * outward, outward, depth_at, road_at, limit_m=limit_m)
+
+
+def occluded_rim(camera: np.ndarray, rim: np.ndarray, outward: np.ndarray, depth_at, road_at, *,
+                 limit_m: float = 0.003) -> np.ndarray:
+    """Which rim points (K, 2), of outward normals ``outward``, the road's edge hides from the camera (``occluded_sectors``)."""
     towards = camera[:2] - rim
     distance = np.hypot(towards[:, 0], towards[:, 1])
     above = np.maximum(camera[2] - road_at(rim), 1e-6)

@@ -114,9 +114,70 @@ class RectangleModel:
         angle = float(angles[best])
         lo = np.array([along[best].min(), across[best].min()])
         hi = np.array([along[best].max(), across[best].max()])
-        c, s = np.cos(angle), np.sin(angle)
+        return cls.from_sides(np.zeros(2), angle, lo, hi)
+
+    @classmethod
+    def from_sides(cls, origin: np.ndarray, angle_rad: float, lo: np.ndarray, hi: np.ndarray) -> RectangleModel:
+        """The rectangle whose sides lie at ``lo``/``hi`` (2,) along and across ``angle_rad`` from ``origin``."""
+        c, s = np.cos(angle_rad), np.sin(angle_rad)
         back = np.array([[c, s], [-s, c]])
-        box = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]]) @ back
-        size = hi - lo
-        long_axis = angle if size[0] >= size[1] else angle + np.pi / 2
+        box = np.asarray(origin) + np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]]) @ back
+        size = np.asarray(hi) - np.asarray(lo)
+        long_axis = angle_rad if size[0] >= size[1] else angle_rad + np.pi / 2
         return cls(box.mean(axis=0), (float(size.max()), float(size.min())), float(long_axis), box)
+
+    def refit(self, xy: np.ndarray, *, iterations: int = 10, trim_sigma: float = 3.0, rounds: int = 3,
+              floor_m: float = 0.005, min_per_side: int = 5) -> RectangleModel:
+        """Geometric least-squares rectangle through points on its outline, started from this one.
+
+        The minimum-area rectangle encloses every point, so the outline's jitter (a cell's worth where the
+        points are cell edges) and any stray edge push it outwards: square lids read 3 % large. Here each
+        point belongs to the nearest side, and the four sides' offsets and their common angle minimise the
+        squared distances (Gauss-Newton, the sides re-assigned at each step); as for the circle, each of
+        ``rounds`` refits drops the points beyond ``trim_sigma`` robust sigmas or ``floor_m``. A side with
+        fewer than ``min_per_side`` points (out of view) keeps its place. Returns this rectangle where the
+        fit fails (too few points, a degenerate set).
+        """
+        pts = np.asarray(xy, dtype=np.float64) - self.centre
+        if len(pts) < 4 * min_per_side:
+            return self
+        angle = float(self.angle_rad) % (np.pi / 2)
+
+        def frame(a: float) -> np.ndarray:  # (N, 4): along, across, along, across: against left, bottom, right, top
+            c, s = np.cos(a), np.sin(a)
+            along, across = pts @ np.array([c, s]), pts @ np.array([-s, c])
+            return np.stack([along, across, along, across], axis=1)
+
+        c, s = np.cos(angle), np.sin(angle)
+        corners = (self.corners - self.centre) @ np.array([[c, -s], [s, c]])  # along, across
+        sides = np.r_[corners.min(axis=0), corners.max(axis=0)]  # a side without points stays here
+        keep = np.ones(len(pts), dtype=bool)
+        rows = np.arange(len(pts))
+        for _ in range(rounds + 1):
+            for _ in range(iterations):
+                coord = frame(angle)
+                which = np.argmin(np.abs(coord - sides), axis=1)
+                free = np.bincount(which[keep], minlength=4) >= min_per_side
+                use = keep & free[which]
+                if use.sum() < 3 * min_per_side:
+                    return self
+                residual = coord[rows, which] - sides[which]
+                # d(along)/d(angle) = across, d(across)/d(angle) = -along
+                turn = np.where(which % 2 == 0, coord[:, 1], -coord[:, 0])
+                jac = np.column_stack([turn] + [-(which == k).astype(np.float64) for k in np.flatnonzero(free)])
+                step = np.linalg.lstsq(jac[use], -residual[use], rcond=None)[0]
+                if not np.isfinite(step).all():
+                    return self
+                angle += float(step[0])
+                sides[free] += step[1:]
+                if np.abs(step).max() < 1e-7:
+                    break
+            distance = np.abs(frame(angle) - sides).min(axis=1)
+            limit = max(trim_sigma * 1.4826 * float(np.median(distance[keep])), floor_m)
+            new_keep = distance <= limit
+            if new_keep.sum() < 4 * min_per_side or np.array_equal(new_keep, keep):
+                break
+            keep = new_keep
+        if not np.isfinite(sides).all() or (sides[2:] <= sides[:2]).any():
+            return self
+        return self.from_sides(self.centre, angle, sides[:2], sides[2:])

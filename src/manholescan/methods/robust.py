@@ -19,8 +19,8 @@ from .._checks import check_points
 from .._stats import robust_sigma
 from ..config import Config
 from ..detect.kerb import kerb_step
-from ..detect.rim import (PointHeights, edge_midpoints, occluded_sectors, refine_circle_on_points,
-                          rim_coverage_deg)
+from ..detect.rim import (PointHeights, edge_midpoints, occluded_rim, occluded_sectors, refine_circle_on_points,
+                          refine_rectangle_on_points, rim_coverage_deg)
 from ..detect.ring import RingVote, block_any, outline_distance, strongest_ring, strongest_square
 from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.height import top_level
@@ -189,6 +189,20 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     # on a smoothed map the lid's step is spread over the blur, and the cells beside its edge lie within
     # the lid's tolerance: there its edge is where its cells end
     edges = edge_midpoints(grid, lid, None if blur_m > 0 else off_lid)
+
+    # the sub-cell rim on the points (a circle's sectors, a square's strips): the lid's and the road's levels
+    def road_step(xy: np.ndarray) -> np.ndarray:  # the road's level less the lid's (> 0: sunk)
+        return -lid_plane.at(xy)
+
+    def road_level(xy: np.ndarray) -> np.ndarray:
+        return road.at(xy) + _reference_heights(points, xy)
+
+    def lid_level(xy: np.ndarray) -> np.ndarray:
+        return road.at(xy) + lid_plane.at(xy)
+
+    rim = {"tolerance_m": max(0.01, cfg.robust_lid_tolerance_m), "top_m": cfg.robust_rim_top_m,
+           "stop_share": cfg.robust_rim_stop_share, "noise_sigmas": cfg.robust_noise_sigmas, "inward_m": blur_m,
+           "road_step": road_step}
     circle = CircleModel.from_estimate(edges) if len(edges) >= 10 else None
     rect = RectangleModel.from_estimate(edges if len(edges) >= 10 else lid_xy) if len(lid_ij) >= 10 else None
     shape, outline_xy = "irregular", None
@@ -212,21 +226,10 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         )
         if is_circle:
             if points is not None:
-                def road_step(xy: np.ndarray) -> np.ndarray:  # the road's level less the lid's (> 0: sunk)
-                    return -lid_plane.at(xy)
-
                 skip = None
                 if points.camera is not None:
-                    skip = occluded_sectors(
-                        points.camera, circle.centre, circle.radius_m, road_step,
-                        lambda xy: road.at(xy) + _reference_heights(points, xy),
-                    )
-                circle = refine_circle_on_points(
-                    points, whole, lambda xy: road.at(xy) + lid_plane.at(xy), circle,
-                    tolerance_m=max(0.01, cfg.robust_lid_tolerance_m), top_m=cfg.robust_rim_top_m,
-                    stop_share=cfg.robust_rim_stop_share, skip=skip, noise_sigmas=cfg.robust_noise_sigmas,
-                    inward_m=blur_m, road_step=road_step,
-                )
+                    skip = occluded_sectors(points.camera, circle.centre, circle.radius_m, road_step, road_level)
+                circle = refine_circle_on_points(points, whole, lid_level, circle, skip=skip, **rim)
                 ring_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
             shape, outline_xy = "circle", ring_xy
             partial = bool(seen_frac.mean() < 0.95)
@@ -234,6 +237,17 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         long_side, short_side = rect.sides_m
         if (cfg.square_side_min_m <= short_side and long_side <= cfg.square_side_max_m
                 and long_side <= 1.15 * short_side and _rectangle_fill(grid, rect, lid) >= 0.9):
+            # the type is judged on the rectangle around every edge; the outline is the sides' fit
+            fitted = rect.refit(edges) if len(edges) >= 10 else rect
+            if min(fitted.sides_m) >= 0.9 * short_side:
+                rect = fitted
+            if points is not None:
+                skip_at = None
+                if points.camera is not None:
+                    def skip_at(rim_xy: np.ndarray, outward: np.ndarray) -> np.ndarray:
+                        return occluded_rim(points.camera, rim_xy, outward, road_step, road_level)
+
+                rect = refine_rectangle_on_points(points, whole, lid_level, rect, skip_at=skip_at, **rim)
             shape, outline_xy = "square", rect.corners
             ij = whole.cells_of(rect.corners)
             inside_grid = (ij >= 0).all(axis=1) & (ij < np.array(whole.count.shape)).all(axis=1)
