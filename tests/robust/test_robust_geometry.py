@@ -682,3 +682,25 @@ def test_square_lid_seen_by_the_camera_keeps_its_side_within_1_percent_and_its_c
     assert abs(covers[0].side_m - truth["side_m"]) / truth["side_m"] < 0.01
     centre = np.array([truth["cover_cx_m"], truth["cover_cy_m"], truth["cover_cz_m"]])
     assert np.linalg.norm(np.array(covers[0].centre_m) - centre) < 0.01
+
+
+def test_square_lid_with_a_large_unseen_patch_inside_is_still_a_square():
+    """A wet or specular lid returns no depth over part of it: the seen rest still fills its rectangle."""
+    from manholescan.io import Cloud
+    from manholescan.pipeline import inspect_cloud
+    from manholescan.simulate import Camera, simulate_points
+    from manholescan.simulate.catalogue import make_scene
+
+    camera = Camera(height_m=1.0, pitch_deg=75.0)
+    scene = make_scene("square_cover", np.random.default_rng(23), camera=camera, offset_m=-0.016, side_m=0.64,
+                       tilt_deg=0.0, gap_width_m=0.0145, undulation_amplitude_m=0.0)
+    points, _ = simulate_points(scene, rng=np.random.default_rng(3))
+    truth = scene.truth()
+    centre = np.array([truth["cover_cx_m"], truth["cover_cy_m"], truth["cover_cz_m"]])
+    # a disc of no depth over half the lid, off its centre (camera frame, metres)
+    patch = centre + np.array([-0.1, 0.04, 0.0])
+    seen = np.linalg.norm(points - patch, axis=1) > np.sqrt(0.5 / np.pi) * truth["side_m"]
+    report = inspect_cloud(Cloud(points[seen]), CFG).report
+    covers = [o for o in report.objects if o.type == "manhole_cover"]
+    assert covers and covers[0].shape == "square", [(o.type, o.shape) for o in report.objects]
+    assert abs(covers[0].side_m - truth["side_m"]) / truth["side_m"] < 0.01

@@ -331,13 +331,20 @@ def _mark_kerb(grid: HeightGrid, height: np.ndarray, region: Region, cfg: Config
         region.obj.polygon = step.ends
 
 
-def _rectangle_fill(grid: HeightGrid, rect: RectangleModel, lid: np.ndarray) -> float:
+def _rectangle_fill(grid: HeightGrid, rect: RectangleModel, lid: np.ndarray, *, inset_cells: float = 1.5) -> float:
     """The share of a rectangle's seen cells that are lid cells (0 when under half of it is seen).
 
     A patch where the camera saw nothing (specular or dark) is not a hole in the lid; a circle's lid
-    fills pi/4 of its bounding square.
+    fills pi/4 of its bounding square. The rectangle encloses every edge, so a band of a cell or two
+    along its sides is off the lid whatever the lid: the share is taken ``inset_cells`` inside it, or a
+    lid with a large unseen patch, whose seen cells are fewer while that band is not, reads unfilled.
     """
-    in_rect = polygon_cells(grid, rect.corners)
+    c, s = np.cos(rect.angle_rad), np.sin(rect.angle_rad)
+    local = (rect.corners - rect.centre) @ np.array([[c, -s], [s, c]])
+    inset = inset_cells * grid.cell_m
+    inner = RectangleModel.from_sides(rect.centre, rect.angle_rad, local.min(axis=0) + inset,
+                                      local.max(axis=0) - inset)
+    in_rect = polygon_cells(grid, inner.corners)
     seen = in_rect & grid.valid
     if seen.sum() < 0.5 * in_rect.sum():
         return 0.0
