@@ -96,8 +96,10 @@ def test_sign_of_the_offset(offset):
     assert abs(c.mean_offset_m - offset) < 0.0005
 
 
-@pytest.mark.parametrize(("offset_m", "undulation_m"), [(-0.035, 0.0), (0.02, 0.0), (-0.035, 0.004), (0.02, 0.004)])
-def test_one_cover_seen_from_two_mounts_gives_heights_within_2_mm(offset_m, undulation_m):
+@pytest.mark.parametrize(("kind", "offset_m", "undulation_m"),
+                         [("cover", -0.035, 0.0), ("cover", 0.02, 0.0), ("cover", -0.035, 0.004), ("cover", 0.02, 0.004),
+                          ("square_cover", -0.035, 0.004), ("square_cover", 0.02, 0.0)])
+def test_one_cover_seen_from_two_mounts_gives_heights_within_2_mm(kind, offset_m, undulation_m):
     from dataclasses import replace
 
     from manholescan.simulate import Camera, simulate_points
@@ -105,8 +107,9 @@ def test_one_cover_seen_from_two_mounts_gives_heights_within_2_mm(offset_m, undu
     from manholescan.simulate.scene import aim_point
 
     low, high = Camera(height_m=0.9, pitch_deg=65.0, roll_deg=1.0), Camera(height_m=1.25, pitch_deg=85.0, roll_deg=-2.0)
-    scene_a = make_scene("cover", np.random.default_rng(5), camera=low, offset_m=offset_m, radius_m=0.31,
-                         undulation_amplitude_m=undulation_m)
+    size = {"radius_m": 0.31} if kind == "cover" else {"side_m": 0.62}
+    scene_a = make_scene(kind, np.random.default_rng(5), camera=low, offset_m=offset_m,
+                         undulation_amplitude_m=undulation_m, **size)
     (ax, ay), (bx, by) = aim_point(low, scene_a), aim_point(high, scene_a)
     # the cover and the road's undulation move together, under the second camera's aim
     ox, oy = scene_a.undulation_origin_xy
