@@ -160,7 +160,7 @@ def rectangle_strips(rect: RectangleModel, *, strip_m: float = 0.025, corner_m: 
     """A rectangle's sides cut into strips about ``strip_m`` long, ``corner_m`` clear of the corners (where two sides meet)."""
     c, s = np.cos(rect.angle_rad), np.sin(rect.angle_rad)
     axes = np.array([[c, s], [-s, c]])
-    half = np.abs((rect.corners - rect.centre) @ axes.T).max(axis=0)  # half extents along the two axes
+    half = rect.extent()[1]  # half extents along the two axes
     normal = np.array([axes[0], axes[1], -axes[0], -axes[1]])
     tangent = np.array([axes[1], -axes[0], -axes[1], axes[0]])
     offset = np.array([half[0], half[1], half[0], half[1]])

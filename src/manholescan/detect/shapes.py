@@ -126,6 +126,19 @@ class RectangleModel:
         long_axis = angle_rad if size[0] >= size[1] else angle_rad + np.pi / 2
         return cls(box.mean(axis=0), (float(size.max()), float(size.min())), float(long_axis), box)
 
+    def extent(self, angle_rad: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest and highest (along, across) of the corners about the centre, axes turned by ``angle_rad``
+        (default the long side's)."""
+        a = self.angle_rad if angle_rad is None else angle_rad
+        c, s = np.cos(a), np.sin(a)
+        local = (self.corners - self.centre) @ np.array([[c, -s], [s, c]])
+        return local.min(axis=0), local.max(axis=0)
+
+    def shrunk(self, margin_m: float) -> RectangleModel:
+        """The rectangle with every side moved ``margin_m`` inwards."""
+        lo, hi = self.extent()
+        return self.from_sides(self.centre, self.angle_rad, lo + margin_m, hi - margin_m)
+
     def refit(self, xy: np.ndarray, *, iterations: int = 10, trim_sigma: float = 3.0, rounds: int = 3,
               floor_m: float = 0.005, min_per_side: int = 5) -> RectangleModel:
         """Geometric least-squares rectangle through points on its outline, started from this one.
@@ -148,9 +161,7 @@ class RectangleModel:
             along, across = pts @ np.array([c, s]), pts @ np.array([-s, c])
             return np.stack([along, across, along, across], axis=1)
 
-        c, s = np.cos(angle), np.sin(angle)
-        corners = (self.corners - self.centre) @ np.array([[c, -s], [s, c]])  # along, across
-        sides = np.r_[corners.min(axis=0), corners.max(axis=0)]  # a side without points stays here
+        sides = np.r_[self.extent(angle)]  # left, bottom, right, top; a side without points stays here
         keep = np.ones(len(pts), dtype=bool)
         rows = np.arange(len(pts))
         for _ in range(rounds + 1):

@@ -339,12 +339,7 @@ def _rectangle_fill(grid: HeightGrid, rect: RectangleModel, lid: np.ndarray, *, 
     along its sides is off the lid whatever the lid: the share is taken ``inset_cells`` inside it, or a
     lid with a large unseen patch, whose seen cells are fewer while that band is not, reads unfilled.
     """
-    c, s = np.cos(rect.angle_rad), np.sin(rect.angle_rad)
-    local = (rect.corners - rect.centre) @ np.array([[c, -s], [s, c]])
-    inset = inset_cells * grid.cell_m
-    inner = RectangleModel.from_sides(rect.centre, rect.angle_rad, local.min(axis=0) + inset,
-                                      local.max(axis=0) - inset)
-    in_rect = polygon_cells(grid, inner.corners)
+    in_rect = polygon_cells(grid, rect.shrunk(inset_cells * grid.cell_m).corners)
     seen = in_rect & grid.valid
     if seen.sum() < 0.5 * in_rect.sum():
         return 0.0
