@@ -42,3 +42,13 @@ def test_refit_keeps_a_side_without_points_where_it_was():
 def test_refit_returns_the_rectangle_for_too_few_points():
     start = RectangleModel.from_sides(np.zeros(2), 0.0, np.array([-0.3, -0.3]), np.array([0.3, 0.3]))
     assert start.refit(np.zeros((5, 2))) is start
+
+
+def test_extent_and_shrunk_in_the_rectangles_own_frame():
+    rect = RectangleModel.from_sides(np.array([1.0, 2.0]), np.radians(30.0), np.array([-0.4, -0.25]),
+                                     np.array([0.4, 0.25]))
+    lo, hi = rect.extent()
+    assert np.allclose(lo, [-0.4, -0.25]) and np.allclose(hi, [0.4, 0.25])
+    inner = rect.shrunk(0.05)
+    assert np.allclose(inner.sides_m, (0.7, 0.4)) and np.allclose(inner.centre, rect.centre)
+    assert abs(inner.angle_rad - rect.angle_rad) < 1e-12
