@@ -81,3 +81,21 @@ def test_top_level_keeps_a_small_lump_and_never_rises_above_the_quantile():
     q98 = float(np.quantile(level[core], 0.98))
     top = top_level(level, core, q98, 3.0)
     assert top <= q98 and abs(top - 0.05) < 0.002
+
+
+def test_a_level_start_keeps_a_frame_piece_on_one_side_from_leaning_the_lid_plane():
+    """A raised lid's region took in part of its frame ring (26 mm lower) on one side, under 5 mm of cell noise."""
+    from manholescan.measure.planes import fit_height_plane
+
+    rng = np.random.default_rng(4)
+    g = np.arange(-0.25, 0.25, 0.01)
+    x, y = (v.ravel() for v in np.meshgrid(g, g))
+    lid = np.hypot(x, y) <= 0.25
+    frame = (y < -0.12) & (np.hypot(x, y) <= 0.33) & ~lid
+    xy = np.r_[np.c_[x[lid], y[lid]], np.c_[x[frame], y[frame] - 0.08]]
+    h = np.r_[np.full(lid.sum(), 0.036), np.full(frame.sum(), 0.010)] + rng.normal(0, 0.005, len(xy))
+    weight = np.ones(len(h))
+    plain = fit_height_plane(xy, h, weight)
+    level = fit_height_plane(xy, h, weight, level_start=True)
+    assert np.hypot(*plain.gradient) > 0.01  # the plain trimmed fit keeps the frame's lean (over half a degree)
+    assert np.hypot(*level.gradient) < 0.004 and abs(level.coef[2] - 0.036) < 0.001  # within ~4 standard errors

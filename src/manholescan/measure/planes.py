@@ -32,16 +32,22 @@ class LocalPlane:
 
 
 def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, rounds: int = 2,
-                     centre: np.ndarray | None = None) -> LocalPlane | None:
+                     centre: np.ndarray | None = None, level_start: bool = False) -> LocalPlane | None:
     """Weighted least-squares plane h(x, y), refit on the residuals within max(2.5 robust sigmas, 2 mm) of their median.
 
     The robust sigma is 1.4826 x the median absolute deviation: a first fit through a lid and the frame
     ring beside it (a fifth of the cells, centimetres apart) has a standard deviation that keeps both,
-    while the median and MAD follow the majority and drop the frame.
+    while the median and MAD follow the majority and drop the frame. ``level_start``: the first fit is
+    already on the heights within that band of their own median (a level start): where the frame ring
+    lies on one side only and the noise is several millimetres, a first fit through both leans towards
+    it, the lean widens the residuals' MAD, and the trimmed refits keep the frame and the lean.
     """
     origin = xy.mean(axis=0) if centre is None else np.asarray(centre, dtype=np.float64)
     design = np.c_[xy - origin, np.ones(len(xy))]
     keep = np.ones(len(h), dtype=bool)
+    if level_start and len(h) >= 3:
+        middle = float(np.median(h))
+        keep = np.abs(h - middle) <= max(2.5 * 1.4826 * float(np.median(np.abs(h - middle))), 0.002)
     fit = None  # the last round's (coef, sigma, normal matrix, weights, residuals) over its cells
     for _ in range(rounds + 1):
         if keep.sum() < 3:

@@ -160,7 +160,9 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     if core.sum() < 10:
         core = filled & valid
     core_ij = np.argwhere(core)
-    lid_plane = fit_height_plane(grid.centres(core_ij), local[tuple(core_ij.T)], grid.count[tuple(core_ij.T)])
+    # level start: a frame ring that joined the region on one side must not lean the lid's plane
+    lid_plane = fit_height_plane(grid.centres(core_ij), local[tuple(core_ij.T)], grid.count[tuple(core_ij.T)],
+                                 level_start=True)
     if lid_plane is None:
         return None
     filled_ij = np.argwhere(filled & valid)
