@@ -66,6 +66,15 @@ def test_points_match_inspect_cloud(frame):
     assert report.status == "abnormal" and any("NaN" in w for w in report.warnings)
 
 
+def test_points_at_the_sensor_origin_are_no_depth(frame):
+    """An exported organised cloud writes a pixel without depth as (0, 0, 0): dropped, with a warning."""
+    _, _, points, _ = frame
+    padded = np.vstack([points[:1000], np.zeros((500, 3)), points[1000:]])
+    report = inspect_frame(padded)
+    _same(report, inspect_cloud(Cloud(points)).report)
+    assert f"dropped 500 of {len(padded)} rows at (0, 0, 0)" in " ".join(report.warnings)
+
+
 def test_paper_method_on_depth(frame):
     _, raw, _, intr = frame
     cfg = Config(method="paper")
@@ -119,12 +128,13 @@ def test_ray_cache_is_reused(frame):
         (lambda d, r, p, i: (p.astype(np.int32), None), "float array in metres"),
         (lambda d, r, p, i: (np.zeros((0, 3)), None), "no points"),
         (lambda d, r, p, i: (np.full((10, 3), np.inf), None), "NaN or Inf"),
+        (lambda d, r, p, i: (np.zeros((10, 3)), None), "at (0, 0, 0): no depth"),
         (lambda d, r, p, i: (np.zeros(3), None), "1-D"),
         (lambda d, r, p, i: (Cloud(p), None), "inspect_cloud"),
     ],
     ids=["3d", "bool", "complex", "str", "depth-no-intrinsics", "size-mismatch", "points-with-intrinsics",
          "missing-cy", "negative-fx", "intrinsics-list", "all-zero", "all-nan", "int-points", "empty",
-         "all-inf", "1d", "cloud"],
+         "all-inf", "all-at-origin", "1d", "cloud"],
 )
 def test_bad_input_raises_input_error(frame, make, message):
     depth_or_points, intrinsics = make(*frame)

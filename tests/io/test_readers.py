@@ -269,6 +269,19 @@ def test_nan_rows_dropped_with_warning(tmp_path: Path, pts: np.ndarray) -> None:
     np.testing.assert_allclose(cloud.points, np.delete(pts, [3, 7, 11], axis=0))
 
 
+def test_rows_at_the_sensor_origin_dropped_with_warning(tmp_path: Path, pts: np.ndarray) -> None:
+    """An organised depth-camera export writes each pixel without depth as (0, 0, 0)."""
+    data = np.insert(pts, [2, 2, 5], 0.0, axis=0)
+    data[0, :2] = 0.0  # z and one more coordinate of a real point may be 0: only the full origin is dropped
+    write_ply(tmp_path / "z.ply", data)
+    cloud = read_cloud(tmp_path / "z.ply")
+    assert cloud.warnings == [f"dropped 3 of {len(data)} rows at (0, 0, 0), a depth camera's 'no depth'"]
+    np.testing.assert_allclose(cloud.points, np.delete(data, [2, 3, 7], axis=0), atol=1e-6)
+    write_ply(tmp_path / "all.ply", np.zeros((7, 3)))
+    with pytest.raises(InputError, match=r"all 7 points are at \(0, 0, 0\): no depth"):
+        read_cloud(tmp_path / "all.ply")
+
+
 def test_nan_rows_in_text(tmp_path: Path) -> None:
     (tmp_path / "n.txt").write_text("1 2 3\nnan 1 1\n4 5 6\n")
     cloud = read_cloud(tmp_path / "n.txt")

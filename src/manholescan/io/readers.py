@@ -126,17 +126,38 @@ def _finish(coords: np.ndarray, path: Path, fmt: str, *, z_up: bool,
 
 
 def _drop_non_finite(coords: np.ndarray, path: Path) -> tuple[np.ndarray, list[str]]:
-    """Remove rows with NaN/Inf; raise if nothing is left; return the rows kept and a warning list."""
+    """Remove rows with NaN/Inf, and rows at exactly (0, 0, 0); raise if nothing is left; return the rows kept and warnings."""
     total = len(coords)
     if total == 0:
         raise InputError("no points", path=path)
+    notes = []
     keep = np.isfinite(coords).all(axis=1)
     dropped = total - int(keep.sum())
     if dropped == total:
         raise InputError(f"all {total} rows have NaN or Inf coordinates", path=path)
-    if not dropped:
-        return coords, []
-    return coords[keep], [f"dropped {dropped} of {total} rows with NaN or Inf coordinates"]
+    if dropped:
+        coords = coords[keep]
+        notes.append(f"dropped {dropped} of {total} rows with NaN or Inf coordinates")
+    at_origin = sensor_origin_rows(coords)
+    if len(at_origin) == len(coords):
+        raise InputError(f"all {len(coords)} points are at (0, 0, 0): no depth", path=path)
+    if len(at_origin):
+        coords = np.delete(coords, at_origin, axis=0)
+        notes.append(f"dropped {len(at_origin)} of {total} rows at (0, 0, 0), a depth camera's 'no depth'")
+    return coords, notes
+
+
+def sensor_origin_rows(coords: np.ndarray) -> np.ndarray:
+    """Indices of the rows at exactly (0, 0, 0).
+
+    Depth cameras' exported clouds (an organised 640 x 480 PLY or PCD, a point-cloud image) often write
+    a pixel without depth as the point (0, 0, 0), the sensor itself; no surface is measured there. Checked
+    on the z column first, so a cloud without such rows costs one comparison per row.
+    """
+    candidates = np.flatnonzero(coords[:, 2] == 0)
+    if len(candidates) == 0:
+        return candidates
+    return candidates[(coords[candidates, 0] == 0) & (coords[candidates, 1] == 0)]
 
 
 def _origin(coords: np.ndarray, hint: np.ndarray | None, path: Path) -> np.ndarray:
