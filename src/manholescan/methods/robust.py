@@ -516,6 +516,28 @@ def _with_cover(regions: list[Region], cover: Region) -> list[Region]:
     return [r for r in regions if not (r.cells & cover.cells).any()] + [cover]
 
 
+def _pieces_of_one_ring(grid: HeightGrid, height: np.ndarray, labels: np.ndarray, order: list, big: np.ndarray,
+                        cfg: Config, points: PointHeights | None) -> tuple[Region, set] | None:
+    """The cover whose gap ring the off-road regions are pieces of, and their labels; None unless all are pieces.
+
+    Where two or more regions are each under a quarter of the smallest lid and together run round a
+    cover-sized circle, the disk inside them is measured first; the pieces on it need no measurement of
+    their own (on the near-flush frame of ``benchmarks/bench_frame.py`` two pieces cost 10 ms).
+    """
+    if len(order) < 2:
+        return None
+    sizes = ndimage.sum_labels(np.ones_like(labels), labels, index=order)
+    if (sizes >= _min_lid_hull_cells(grid, cfg)).any():
+        return None
+    disk = _disk_inside_arc(grid, big, cfg)
+    if disk is None:
+        return None
+    cover = _measure_region(grid, height, disk, big & ~disk, cfg, points)
+    if cover is None or cover.obj.type != "manhole_cover":
+        return None
+    return cover, {lab for lab in order if (labels[cover.cells] == lab).any()}
+
+
 def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region], big: np.ndarray,
                       cfg: Config, points: PointHeights | None = None) -> list[Region]:
     """Join two non-cover regions into one lid when together they measure as a cover.
@@ -842,11 +864,18 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
     points = PointHeights(x, y, h, global_road, noise, translation.copy() if up == "sensor" else None)
     regions: list[Region] = []
     with watch.stage("measure"):
+        # only pieces (each under a quarter of the smallest lid): first the disk they may run around, as
+        # _merge_split_lids would after measuring each (the pieces of a near-flush lid's gap ring)
+        on_ring = _pieces_of_one_ring(grid, height, labels, order, big, cfg, points)
         for lab in order:
+            if on_ring is not None and lab in on_ring[1]:
+                continue
             comp = labels == lab
             region = _measure_region(grid, height, comp, big & ~comp, cfg, points)
             if region is not None:
                 regions.append(region)
+        if on_ring is not None:
+            regions.append(on_ring[0])
         regions = _merge_split_lids(grid, height, regions, big, cfg, points)
         # a lid under the threshold that the noise sets: sought against its cell-to-cell part alone (the
         # band's noise less the road's slow shape: a cell about its neighbours)

@@ -1,0 +1,47 @@
+"""Pieces of one gap ring: the disk they run around is measured once, the pieces on it not on their own."""
+
+import numpy as np
+
+from manholescan.config import Config
+from manholescan.methods import robust
+from manholescan.simulate import Camera
+from manholescan.simulate.dataset import simulate_scene
+
+
+def _flush_frame():
+    """The near-flush frame of benchmarks/bench_frame.py (scene 1 of seed 2024, the default camera)."""
+    scene, camera, points, _ = simulate_scene(1, 2024, kind="cover_flush", camera=Camera())
+    return scene.truth(camera), points
+
+
+def test_a_near_flush_lid_seen_as_gap_ring_pieces_is_measured_once(monkeypatch):
+    truth, points = _flush_frame()
+    calls = []
+    measure = robust._measure_region
+
+    def counted(grid, height, comp, *args, **kwargs):
+        calls.append(int(comp.sum()))
+        return measure(grid, height, comp, *args, **kwargs)
+
+    monkeypatch.setattr(robust, "_measure_region", counted)
+    result = robust.run_robust(points, Config())
+    covers = [o for o in result.objects if o.type == "manhole_cover"]
+    assert covers and abs(covers[0].radius_m - truth["radius_m"]) / truth["radius_m"] < 0.01
+    assert len(calls) == 1, calls  # the disk; before, each piece was measured first (three measurements)
+
+    # measured piece by piece, then joined (as _merge_split_lids does), the cover is the same
+    monkeypatch.setattr(robust, "_pieces_of_one_ring", lambda *args: None)
+    calls.clear()
+    again = robust.run_robust(points, Config())
+    assert len(calls) == 3
+    same = [o for o in again.objects if o.type == "manhole_cover"]
+    assert same and same[0].height_m == covers[0].height_m and np.allclose(same[0].centre, covers[0].centre)
+
+
+def test_one_region_as_large_as_a_quarter_lid_keeps_the_measurement_of_each():
+    """A real object among the pieces: nothing is skipped (each region is measured, as before)."""
+    labels = np.zeros((200, 200), dtype=np.int64)
+    labels[10:15, 10:15] = 1
+    labels[50:150, 50:150] = 2  # 100 x 100 cells: far over a quarter of the smallest lid at 1 cm cells
+    grid = type("G", (), {"cell_m": 0.01})()
+    assert robust._pieces_of_one_ring(grid, None, labels, [1, 2], labels > 0, Config(), None) is None
