@@ -114,7 +114,7 @@ def units_hint(points: np.ndarray, fmt: str | None = None) -> str | None:
 def _finish(coords: np.ndarray, path: Path, fmt: str, *, z_up: bool,
             origin_hint: np.ndarray | None) -> Cloud:
     """Drop non-finite rows, recentre large coordinates, and wrap the result in a Cloud."""
-    coords, notes = _drop_non_finite(np.asarray(coords, dtype=np.float64), path)
+    coords, notes = _drop_invalid_rows(np.asarray(coords, dtype=np.float64), path)
     hint = units_hint(coords, fmt)
     if hint:
         notes.append(hint)
@@ -125,7 +125,7 @@ def _finish(coords: np.ndarray, path: Path, fmt: str, *, z_up: bool,
                  warnings=notes)
 
 
-def _drop_non_finite(coords: np.ndarray, path: Path) -> tuple[np.ndarray, list[str]]:
+def _drop_invalid_rows(coords: np.ndarray, path: Path) -> tuple[np.ndarray, list[str]]:
     """Remove rows with NaN/Inf, and rows at exactly (0, 0, 0); raise if nothing is left; return the rows kept and warnings."""
     total = len(coords)
     if total == 0:
