@@ -130,7 +130,7 @@ def _depth_points(depth: np.ndarray, intrinsics: Intrinsics | Mapping[str, Any])
 
 
 def _point_cloud(points: np.ndarray, z_up: bool) -> Cloud:
-    """Checked (N, 3) float points: non-finite rows dropped, far-away coordinates recentred."""
+    """Checked (N, 3) float points: non-finite rows and rows at (0, 0, 0) dropped, far-away coordinates recentred."""
     if points.dtype.kind != "f":
         raise InputError(f"points must be a float array in metres, got dtype {points.dtype}")
     if len(points) == 0:

@@ -113,7 +113,7 @@ def units_hint(points: np.ndarray, fmt: str | None = None) -> str | None:
 
 def _finish(coords: np.ndarray, path: Path, fmt: str, *, z_up: bool,
             origin_hint: np.ndarray | None) -> Cloud:
-    """Drop non-finite rows, recentre large coordinates, and wrap the result in a Cloud."""
+    """Drop non-finite rows and rows at the origin, recentre large coordinates, and wrap the result in a Cloud."""
     coords, notes = _drop_invalid_rows(np.asarray(coords, dtype=np.float64), path)
     hint = units_hint(coords, fmt)
     if hint:
