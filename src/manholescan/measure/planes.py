@@ -83,3 +83,21 @@ def _slope_error(normal: np.ndarray, weight: np.ndarray, residual: np.ndarray) -
         return float("inf")
     (p, q), (_, r) = covariance  # the larger eigenvalue of the symmetric 2 x 2 block, in closed form
     return float(np.sqrt(max(0.0, 0.5 * (p + r) + np.hypot(0.5 * (p - r), q))))
+
+
+def split_slope_spread(xy: np.ndarray, h: np.ndarray, *, centre: np.ndarray, min_cells: int = 20) -> float:
+    """Half the slope difference of the trimmed planes of the two halves of the cells, split across their long axis.
+
+    How much the tilt of a plane fit on these cells depends on which part of them it sees: on an undulating
+    road a ring of road seen on one side only holds the undulation's local slope there, and its plane's
+    tilt, carried across an unseen part of a lid, moves the lid's extremes by this times the distance.
+    0 when a half holds under ``min_cells`` cells or a fit fails.
+    """
+    d = xy - xy.mean(axis=0)
+    axis = np.linalg.eigh(d.T @ d)[1][:, 1]  # the direction of the cells' largest extent
+    first = d @ axis >= 0
+    planes = [fit_height_plane(xy[m], h[m], np.ones(int(m.sum())), centre=centre) if m.sum() >= min_cells else None
+              for m in (first, ~first)]
+    if planes[0] is None or planes[1] is None:
+        return 0.0
+    return 0.5 * float(np.hypot(*(planes[0].gradient - planes[1].gradient)))

@@ -24,7 +24,7 @@ from ..detect.rim import (PointHeights, edge_midpoints, occluded_rim, occluded_s
 from ..detect.ring import RingVote, block_any, outline_distance, strongest_ring, strongest_square
 from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.height import top_level
-from ..measure.planes import LocalPlane, fit_height_plane
+from ..measure.planes import LocalPlane, fit_height_plane, split_slope_spread
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
 from ..segment.cells import (EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, hull_share,
                              seen_near, span_m)
@@ -271,6 +271,12 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         se = np.sqrt(shared * (lid_plane.sigma_m**2 / max(lid_plane.cells, 1)
                                + road.sigma_m**2 / max(road.cells, 1)))
         uncertainty = float(2.0 * se + 0.5 * road.sigma_m)
+        if partial and road.cells > 1 and len(ring_ij) >= 40:
+            # the road ring seen on one side: its tilt rests on the part seen, and is carried across the rest
+            ring_cells = grid.centres(ring_ij)
+            lever = float(np.max(np.linalg.norm(outline_xy - ring_cells.mean(axis=0), axis=1)))
+            spread = split_slope_spread(ring_cells, height[tuple(ring_ij.T)], centre=centre)
+            uncertainty = float(np.hypot(uncertainty, spread * lever))
         obj = FoundObject(
             index=np.zeros(0, dtype=np.int64), type=kind, height_m=max(0.0, highest) + max(0.0, -lowest),
             highest_m=highest, lowest_m=lowest, centre=np.r_[centre_xy, centre_z],
