@@ -674,11 +674,13 @@ def main(argv: list[str] | None = None) -> int:
     if "paper" in runs:
         out += [f"### Cover geometry of `--method paper` (every {_nth(args.paper_every)} scene)", "",
                 *geometry_table(runs["paper"], sub), ""]
-    from manholescan.benchmark import seen_reference_markdown, seen_references
+    from manholescan.benchmark import seen_reference_markdown, seen_references, uncertainty_markdown
 
     seen = seen_references(truth, lambda i, row: scene_setup(i, args.seed)[2:0:-1])
     out += ["### Cover heights against the reference in view, `--method robust`", "",
-            *seen_reference_markdown(runs["robust"].evaluation, seen), ""]
+            *seen_reference_markdown(runs["robust"].evaluation, seen), "",
+            "### Cover heights against their reported uncertainty, `--method robust`", "",
+            *uncertainty_markdown(runs["robust"].results_csv, truth), ""]
     out += [
         "### Failure cases of `--method robust`",
         "",

@@ -19,7 +19,7 @@ from pathlib import Path
 from manholescan import Config, __version__
 from manholescan.benchmark import (BENCHMARK_SCENES, BENCHMARK_SEED, BenchmarkRun, circle_errors,
                                    ensure_dataset, geometry_markdown, run_on_dataset, seen_reference_markdown,
-                                   seen_references, square_errors)
+                                   seen_references, square_errors, uncertainty_markdown)
 from manholescan.evaluate import compare_markdown, evaluate, load_csv, write_report
 from manholescan.evaluate.tables import markdown_report
 
@@ -107,8 +107,11 @@ def main(argv: list[str] | None = None) -> int:
                                                                  paper_reference=False), "",
                 f"### Cover geometry of `--method {method}`", "", *geometry_lines(run, truth), "",
                 f"### Cover heights against the reference in view, `--method {method}`", "",
-                *seen_reference_markdown(run.evaluation, seen), "",
-                f"### Failure cases of `--method {method}`", "", *failure_lines(run), ""]
+                *seen_reference_markdown(run.evaluation, seen), ""]
+        spread = uncertainty_markdown(run.results_csv, truth)
+        if spread:
+            out += [f"### Cover heights against their reported uncertainty, `--method {method}`", "", *spread, ""]
+        out += [f"### Failure cases of `--method {method}`", "", *failure_lines(run), ""]
         diagnosis = HERE / f"{method}_failures.md"  # why each one fails, written by hand from its elevation map
         if diagnosis.exists():
             out += [diagnosis.read_text(encoding="utf-8").rstrip(), ""]

@@ -123,6 +123,41 @@ def geometry_markdown(errors: dict[str, tuple[float, float]], *, listed: int = 2
             + (", ".join(misses[:listed]) + more if misses else "none") + "."]
 
 
+def uncertainty_markdown(results_csv: Path, truth_csv: Path) -> list[str]:
+    """How often a cover's height error is within its reported ``height_uncertainty_cm``, full and partial apart.
+
+    Covers found as covers (any height), split by the report's own ``partial`` flag; [] when no report gives
+    an uncertainty (``--method paper`` does not).
+    """
+    import json
+
+    import numpy as np
+
+    truth = {row["file"]: row for row in load_csv(truth_csv)}
+    groups: dict[str, list[tuple[float, float]]] = {}
+    for row in load_csv(results_csv):
+        t = truth.get(Path(row["file"]).name)
+        if not t or not row.get("report") or t["anomaly_type"] not in ("manhole_cover", "square_cover"):
+            continue
+        report = json.loads((results_csv.parent / row["report"]).read_text(encoding="utf-8"))
+        covers = [o for o in report["objects"] if o["type"] == "manhole_cover"
+                  and o.get("height_uncertainty_cm") is not None]
+        if covers:
+            c = covers[0]
+            groups.setdefault("partly out of view" if c.get("partial") else "fully in view", []).append(
+                (abs(float(c["height_cm"]) - float(t["true_height_cm"])), float(c["height_uncertainty_cm"])))
+    if not groups:
+        return []
+    lines = ["| covers (the report's partial flag) | n | error within the uncertainty | within twice it | "
+             "median uncertainty (cm) | median error (cm) |", "|---|---:|---:|---:|---:|---:|"]
+    for name in ("fully in view", "partly out of view"):
+        if name in groups:
+            e, u = np.array(groups[name]).T
+            lines.append(f"| {name} | {len(e)} | {(e <= u).mean():.0%} | {(e <= 2 * u).mean():.0%} | "
+                         f"{np.median(u):.3f} | {np.median(e):.3f} |")
+    return lines
+
+
 def seen_references(truth_csv: Path, build) -> dict[str, tuple[float, float]]:
     """Scan file name -> (share of the truth's reference ring in view, true height in cm against that seen part).
 

@@ -1,4 +1,4 @@
-"""The benchmark's cover geometry scoring: centre and diameter errors against the truth."""
+"""The benchmark's cover scoring: centre, diameter and side errors against the truth, and heights against their uncertainty."""
 
 import json
 
@@ -9,6 +9,15 @@ TRUTH = ("scene,file,anomaly_type,partial,cover_cx_m,cover_cy_m,cover_cz_m,radiu
          "b,b.ply,manhole_cover,False,0.0,0.0,1.0,0.300000\n"
          "c,c.ply,manhole_cover,True,0.0,0.0,1.0,0.300000\n"
          "d,d.ply,other,False,nan,nan,nan,nan\n")
+
+
+def _write_results(folder, objects):
+    """One JSON report per scene, holding one manhole_cover object each, and the results.csv naming them."""
+    rows = ["file,report"]
+    for name, obj in objects.items():
+        (folder / f"{name}.json").write_text(json.dumps({"objects": [{"type": "manhole_cover", **obj}]}))
+        rows.append(f"/data/{name}.ply,{name}.json")
+    (folder / "results.csv").write_text("\n".join(rows) + "\n")
 
 
 def test_circle_errors_and_the_covers_outside_a_target(tmp_path):
@@ -44,11 +53,7 @@ def test_square_errors_score_the_side_of_squares_fully_in_view(tmp_path):
                "t": {"shape": "square", "side_m": 0.6, "centre_m": [0.0, 0.0, 1.0]},
                "u": {"shape": "circle", "radius_m": 0.3, "side_m": None, "centre_m": [0.0, 0.0, 1.0]},
                "a": {"shape": "circle", "radius_m": 0.3, "side_m": None, "centre_m": [0.0, 0.0, 1.0]}}
-    rows = ["file,report"]
-    for name, obj in objects.items():
-        (tmp_path / f"{name}.json").write_text(json.dumps({"objects": [{"type": "manhole_cover", **obj}]}))
-        rows.append(f"/data/{name}.ply,{name}.json")
-    (tmp_path / "results.csv").write_text("\n".join(rows) + "\n")
+    _write_results(tmp_path, objects)
     squares = square_errors(tmp_path / "results.csv", tmp_path / "truth.csv")
     assert set(squares) == {"s.ply"}  # t is partly out of view, u was found as a circle, a is circular
     assert abs(squares["s.ply"][0] - 5.0) < 1e-9 and abs(squares["s.ply"][1] - 3.0) < 1e-9
@@ -93,3 +98,24 @@ def test_generalisation_geometry_by_resolution_and_range(tmp_path, generalisatio
     assert table == ["| 320x240 | 1 | 0% | 0% | 1.80 |", "| 640x480 | 1 | 100% | 100% | 0.90 |",
                      "| lid 1.3 m away or more | 1 | 0% | 0% | 1.80 |",
                      "| lid under 1.3 m away | 1 | 100% | 100% | 0.90 |"]
+
+
+def test_uncertainty_coverage_splits_full_and_partial_covers(tmp_path):
+    from manholescan.benchmark import uncertainty_markdown
+
+    (tmp_path / "truth.csv").write_text("scene,file,anomaly_type,true_height_cm\n"
+                                        "a,a.ply,manhole_cover,2.0\nb,b.ply,square_cover,4.0\n"
+                                        "c,c.ply,manhole_cover,3.0\nd,d.ply,other,5.0\n")
+    objects = {"a": {"height_cm": 2.05, "height_uncertainty_cm": 0.1, "partial": False},   # within
+               "b": {"height_cm": 4.3, "height_uncertainty_cm": 0.1, "partial": False},    # 3 x off
+               "c": {"height_cm": 3.15, "height_uncertainty_cm": 0.1, "partial": True},    # within twice
+               "d": {"height_cm": 5.0, "height_uncertainty_cm": 0.1, "partial": False}}    # not a cover
+    _write_results(tmp_path, objects)
+    lines = uncertainty_markdown(tmp_path / "results.csv", tmp_path / "truth.csv")
+    assert lines[2] == "| fully in view | 2 | 50% | 50% | 0.100 | 0.175 |"
+    assert lines[3] == "| partly out of view | 1 | 0% | 100% | 0.100 | 0.150 |"
+    (tmp_path / "a.json").write_text(json.dumps({"objects": [{"type": "manhole_cover", "height_cm": 2.0,
+                                                               "height_uncertainty_cm": None}]}))
+    for name in "bc":
+        (tmp_path / f"{name}.json").write_text((tmp_path / "a.json").read_text())
+    assert uncertainty_markdown(tmp_path / "results.csv", tmp_path / "truth.csv") == []  # the paper's reports
