@@ -29,6 +29,7 @@ import numpy as np
 
 from manholescan import Config
 from manholescan.benchmark import BENCHMARK_SEED
+from manholescan.evaluate import evaluate
 from manholescan.filters.voxel import voxel_downsample
 from manholescan.io import Cloud
 from manholescan.pipeline import inspect_cloud
@@ -71,10 +72,15 @@ PERTURBATIONS = {
 }
 
 
-def type_right(truth: dict, kind: str, status: str) -> bool:
-    """Type right, square covers counting as covers, ``none`` accepted where the truth is normal."""
-    expected = "manhole_cover" if truth["anomaly_type"] in COVERS else truth["anomaly_type"]
-    return kind == expected or (kind == "none" and not truth["abnormal"])
+def right(truth: dict, report) -> tuple[bool, bool]:
+    """(type right, status right) as the benchmark scores them (``evaluate``: square covers count as covers,
+    ``none`` is accepted for a normal scene)."""
+    name = "scan.ply"
+    score = evaluate([{"file": name, "anomaly_type": truth["anomaly_type"],
+                       "true_height_cm": str(truth["true_height_cm"]), "abnormal": str(truth["abnormal"])}],
+                     [{"file": name, "status": report.status, "anomaly_type": report.anomaly_type,
+                       "height_cm": str(report.height_cm)}]).scores[0]
+    return score.type_correct_paper, score.status_correct
 
 
 def run(n: int, seed: int) -> tuple[dict, list[str], float]:
@@ -90,8 +96,7 @@ def run(n: int, seed: int) -> tuple[dict, list[str], float]:
         scene, camera, points, _ = simulate_scene(index, seed, kind=kind)
         truth = scene.truth(camera)
         base = inspect_cloud(Cloud(points), cfg).report
-        right = (type_right(truth, base.anomaly_type, base.status), (base.status == "abnormal") == truth["abnormal"])
-        rows["as simulated"].append((True, True, 0.0, *right))
+        rows["as simulated"].append((True, True, 0.0, *right(truth, base)))
         for name, perturb in PERTURBATIONS.items():
             changed = perturb(points, truth, rng)
             if changed is None:
@@ -104,9 +109,7 @@ def run(n: int, seed: int) -> tuple[dict, list[str], float]:
                                f"{report.anomaly_type} {report.status} {report.height_cm:.2f} cm")
             rows.setdefault(name, []).append((
                 report.anomaly_type == base.anomaly_type, report.status == base.status,
-                abs(report.height_cm - base.height_cm) / 100.0,
-                type_right(truth, report.anomaly_type, report.status),
-                (report.status == "abnormal") == truth["abnormal"],
+                abs(report.height_cm - base.height_cm) / 100.0, *right(truth, report),
             ))
     return rows, changes, time.perf_counter() - start
 

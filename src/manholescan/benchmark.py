@@ -70,20 +70,26 @@ def square_errors(results_csv: Path, truth_csv: Path) -> dict[str, tuple[float, 
     return _outline_errors(results_csv, truth_csv, "square")
 
 
-def _outline_errors(results_csv: Path, truth_csv: Path, shape: str) -> dict[str, tuple[float, float]]:
-    """Centre and size errors of the first cover of ``shape`` ("circle": radius, "square": side) found."""
+def _truth_and_reports(results_csv: Path, truth_csv: Path, kinds: tuple[str, ...]):
+    """(truth row, JSON report) of each result row with a report whose scene's truth type is one of ``kinds``."""
     import json
 
+    truth = {row["file"]: row for row in load_csv(truth_csv)}
+    for row in load_csv(results_csv):
+        t = truth.get(Path(row["file"]).name)
+        if t and row.get("report") and t["anomaly_type"] in kinds:
+            yield t, json.loads((results_csv.parent / row["report"]).read_text(encoding="utf-8"))
+
+
+def _outline_errors(results_csv: Path, truth_csv: Path, shape: str) -> dict[str, tuple[float, float]]:
+    """Centre and size errors of the first cover of ``shape`` ("circle": radius, "square": side) found."""
     import numpy as np
 
     kind, size = {"circle": ("manhole_cover", "radius_m"), "square": ("square_cover", "side_m")}[shape]
-    truth = {row["file"]: row for row in load_csv(truth_csv)}
     out = {}
-    for row in load_csv(results_csv):
-        t = truth.get(Path(row["file"]).name)
-        if not t or not row.get("report") or t["anomaly_type"] != kind or t["partial"] == "True":
+    for t, report in _truth_and_reports(results_csv, truth_csv, (kind,)):
+        if t["partial"] == "True":
             continue
-        report = json.loads((results_csv.parent / row["report"]).read_text(encoding="utf-8"))
         found = [o for o in report["objects"] if o["type"] == "manhole_cover" and o.get("shape") == shape]
         if found:
             c, true_size = found[0], float(t[size])
@@ -129,17 +135,10 @@ def uncertainty_markdown(results_csv: Path, truth_csv: Path) -> list[str]:
     Covers found as covers (any height), split by the report's own ``partial`` flag; [] when no report gives
     an uncertainty (``--method paper`` does not).
     """
-    import json
-
     import numpy as np
 
-    truth = {row["file"]: row for row in load_csv(truth_csv)}
     groups: dict[str, list[tuple[float, float]]] = {}
-    for row in load_csv(results_csv):
-        t = truth.get(Path(row["file"]).name)
-        if not t or not row.get("report") or t["anomaly_type"] not in ("manhole_cover", "square_cover"):
-            continue
-        report = json.loads((results_csv.parent / row["report"]).read_text(encoding="utf-8"))
+    for t, report in _truth_and_reports(results_csv, truth_csv, ("manhole_cover", "square_cover")):
         covers = [o for o in report["objects"] if o["type"] == "manhole_cover"
                   and o.get("height_uncertainty_cm") is not None]
         if covers:

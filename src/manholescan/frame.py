@@ -35,7 +35,7 @@ from .config import Config
 from .errors import InputError
 from .io.cloud import Cloud
 from .io.depth import Intrinsics, intrinsics_from_dict
-from .io.readers import sensor_origin_rows
+from .io.readers import drop_origin_rows
 
 __all__ = ["RAY_CACHE_SIZE", "clear_ray_cache", "frame_cloud", "inspect_frame", "pixel_offsets"]
 
@@ -144,12 +144,8 @@ def _point_cloud(points: np.ndarray, z_up: bool) -> Cloud:
             raise InputError(f"all {len(pts)} points have NaN or Inf coordinates")
         pts = pts[keep]
         warnings.append(f"dropped {dropped} of {len(points)} rows with NaN or Inf coordinates")
-    at_origin = sensor_origin_rows(pts)
-    if len(at_origin) == len(pts):
-        raise InputError(f"all {len(pts)} points are at (0, 0, 0): no depth")
-    if len(at_origin):
-        pts = np.delete(pts, at_origin, axis=0)
-        warnings.append(f"dropped {len(at_origin)} of {len(points)} rows at (0, 0, 0), a depth camera's 'no depth'")
+    pts, origin_notes = drop_origin_rows(pts, len(points))
+    warnings += origin_notes
     origin = np.zeros(3)
     mean = np.ones(len(pts)) @ pts / len(pts)  # a matrix-vector product: ~7x faster than mean(axis=0) here
     if (np.abs(mean) > RECENTRE_ABOVE).any():

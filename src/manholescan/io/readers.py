@@ -138,26 +138,25 @@ def _drop_invalid_rows(coords: np.ndarray, path: Path) -> tuple[np.ndarray, list
     if dropped:
         coords = coords[keep]
         notes.append(f"dropped {dropped} of {total} rows with NaN or Inf coordinates")
-    at_origin = sensor_origin_rows(coords)
-    if len(at_origin) == len(coords):
-        raise InputError(f"all {len(coords)} points are at (0, 0, 0): no depth", path=path)
-    if len(at_origin):
-        coords = np.delete(coords, at_origin, axis=0)
-        notes.append(f"dropped {len(at_origin)} of {total} rows at (0, 0, 0), a depth camera's 'no depth'")
-    return coords, notes
+    coords, origin_notes = drop_origin_rows(coords, total, path=path)
+    return coords, notes + origin_notes
 
 
-def sensor_origin_rows(coords: np.ndarray) -> np.ndarray:
-    """Indices of the rows at exactly (0, 0, 0).
+def drop_origin_rows(coords: np.ndarray, total: int, *, path: Path | None = None) -> tuple[np.ndarray, list[str]]:
+    """The rows less those at exactly (0, 0, 0), and a warning naming how many of ``total`` went; raise if all.
 
     Depth cameras' exported clouds (an organised 640 x 480 PLY or PCD, a point-cloud image) often write
     a pixel without depth as the point (0, 0, 0), the sensor itself; no surface is measured there. Checked
     on the z column first, so a cloud without such rows costs one comparison per row.
     """
     candidates = np.flatnonzero(coords[:, 2] == 0)
-    if len(candidates) == 0:
-        return candidates
-    return candidates[(coords[candidates, 0] == 0) & (coords[candidates, 1] == 0)]
+    at_origin = candidates[(coords[candidates, 0] == 0) & (coords[candidates, 1] == 0)]
+    if len(at_origin) == len(coords):
+        raise InputError(f"all {len(coords)} points are at (0, 0, 0): no depth", path=path)
+    if not len(at_origin):
+        return coords, []
+    return (np.delete(coords, at_origin, axis=0),
+            [f"dropped {len(at_origin)} of {total} rows at (0, 0, 0), a depth camera's 'no depth'"])
 
 
 def _origin(coords: np.ndarray, hint: np.ndarray | None, path: Path) -> np.ndarray:

@@ -523,12 +523,14 @@ def _with_cover(regions: list[Region], cover: Region) -> list[Region]:
 
 
 def _pieces_of_one_ring(grid: HeightGrid, height: np.ndarray, labels: np.ndarray, order: list, big: np.ndarray,
-                        cfg: Config, points: PointHeights | None) -> tuple[Region, set] | None:
-    """The cover whose gap ring the off-road regions are pieces of, and their labels; None unless all are pieces.
+                        cfg: Config, points: PointHeights | None) -> tuple[Region | None, set, np.ndarray] | None:
+    """Where all off-road regions are pieces: the cover their gap ring runs round (or None), its pieces' labels
+    and the union tried; None when not tried (fewer than two regions, or one over a quarter of a lid).
 
     Where two or more regions are each under a quarter of the smallest lid and together run round a
     cover-sized circle, the disk inside them is measured first; the pieces on it need no measurement of
-    their own (on the near-flush frame of ``benchmarks/bench_frame.py`` two pieces cost 10 ms).
+    their own (on the near-flush frame of ``benchmarks/bench_frame.py`` two pieces cost 10 ms). The union
+    tried is handed to ``_merge_split_lids``, which need not try it again.
     """
     if len(order) < 2:
         return None
@@ -536,20 +538,19 @@ def _pieces_of_one_ring(grid: HeightGrid, height: np.ndarray, labels: np.ndarray
     if (sizes >= _min_lid_hull_cells(grid, cfg)).any():
         return None
     disk = _disk_inside_arc(grid, big, cfg)
-    if disk is None:
-        return None
-    cover = _measure_region(grid, height, disk, big & ~disk, cfg, points)
+    cover = None if disk is None else _measure_region(grid, height, disk, big & ~disk, cfg, points)
     if cover is None or cover.obj.type != "manhole_cover":
-        return None
-    return cover, {lab for lab in order if (labels[cover.cells] == lab).any()}
+        return None, set(), big
+    return cover, {lab for lab in order if (labels[cover.cells] == lab).any()}, big
 
 
 def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region], big: np.ndarray,
-                      cfg: Config, points: PointHeights | None = None) -> list[Region]:
+                      cfg: Config, points: PointHeights | None = None, tried: np.ndarray | None = None) -> list[Region]:
     """Join two non-cover regions into one lid when together they measure as a cover.
 
     A lid tilted about a line near road level shows as two regions (its raised and its sunk side) with a
-    band at road height between them; the convex hull of the pair is the whole lid.
+    band at road height between them; the convex hull of the pair is the whole lid. ``tried``: a union of
+    pieces already measured as their disk without a cover (``_pieces_of_one_ring``), not measured again.
     """
     reach = 2.0 * cfg.cover_radius_max_m
     # a pair whose hull is under a quarter of the smallest lid cannot hold one (the halves of a tilted
@@ -559,8 +560,8 @@ def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region
     # pieces of one gap ring (a near-flush lid whose gap is seen only in places): their cells together
     # run around a cover-sized circle; measured as the disk inside them (tried first: one measurement)
     pieces = [r for r in others if r.comp is not None]
-    if len(pieces) >= 2:
-        union = np.logical_or.reduce([r.comp for r in pieces])
+    union = np.logical_or.reduce([r.comp for r in pieces]) if len(pieces) >= 2 else None
+    if union is not None and not (tried is not None and np.array_equal(union, tried)):
         disk = _disk_inside_arc(grid, union, cfg)
         if disk is not None:
             merged = _measure_region(grid, height, disk, big & ~disk, cfg, points)
@@ -872,17 +873,18 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
     with watch.stage("measure"):
         # only pieces (each under a quarter of the smallest lid): first the disk they may run around, as
         # _merge_split_lids would after measuring each (the pieces of a near-flush lid's gap ring)
-        on_ring = _pieces_of_one_ring(grid, height, labels, order, big, cfg, points)
+        ring = _pieces_of_one_ring(grid, height, labels, order, big, cfg, points)
+        ring_cover, on_ring, tried = (None, set(), None) if ring is None else ring
         for lab in order:
-            if on_ring is not None and lab in on_ring[1]:
+            if lab in on_ring:
                 continue
             comp = labels == lab
             region = _measure_region(grid, height, comp, big & ~comp, cfg, points)
             if region is not None:
                 regions.append(region)
-        if on_ring is not None:
-            regions.append(on_ring[0])
-        regions = _merge_split_lids(grid, height, regions, big, cfg, points)
+        if ring_cover is not None:
+            regions.append(ring_cover)
+        regions = _merge_split_lids(grid, height, regions, big, cfg, points, tried=tried)
         # a lid under the threshold that the noise sets: sought against its cell-to-cell part alone (the
         # band's noise less the road's slow shape: a cell about its neighbours)
         scatter = None  # the cells' own scatter, once, for the searches below the threshold
