@@ -1,10 +1,10 @@
 """Two versions of the code on the same frames, in one run: per-frame time of ``inspect_cloud``, one core.
 
     git worktree add /tmp/old <commit>
-    python benchmarks/ab_frame.py /tmp/old/src src [--repeats 15] [--rounds 2] [--method robust]
+    python benchmarks/ab_frame.py /tmp/old/src src [--repeats 15] [--rounds 2] [--method robust] [--frames 10]
 
 Timings on a shared machine drift between runs; a change is measured as old against new on the same
-frames (``bench_frame.make_frames``: sunk, flush, road, box, raised), the two alternating in fresh
+frames (``bench_frame.make_frames``: its ten kinds, or the first ``--frames``), the two alternating in fresh
 one-core subprocesses (OMP/OPENBLAS/MKL_NUM_THREADS=1), ``--rounds`` times each. Each frame's figure
 is the minimum over ``--repeats`` runs (the least disturbed one); the table gives every round's.
 """
@@ -59,6 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--method", default="robust")
+    parser.add_argument("--frames", type=int, default=10, help="how many of bench_frame's frame kinds (10: all)")
     args = parser.parse_args(argv)
     for src in (args.old, args.new):
         if not (src / "manholescan" / "__init__.py").is_file():
@@ -68,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     from bench_frame import KINDS, make_frames
 
     with tempfile.TemporaryDirectory() as tmp:
-        info = make_frames(Path(tmp), KINDS[:5])
+        info = make_frames(Path(tmp), KINDS[: args.frames])
         frames = Path(tmp) / "frames.npz"
         rows = {"old": [], "new": []}
         for _ in range(args.rounds):

@@ -45,3 +45,29 @@ def test_one_region_as_large_as_a_quarter_lid_keeps_the_measurement_of_each():
     labels[50:150, 50:150] = 2  # 100 x 100 cells: far over a quarter of the smallest lid at 1 cm cells
     grid = type("G", (), {"cell_m": 0.01})()
     assert robust._pieces_of_one_ring(grid, None, labels, [1, 2], labels > 0, Config(), None) is None
+
+
+def test_searches_for_a_cover_only_skip_the_heights_of_other_objects(monkeypatch):
+    """Debris of bench_frame.py: its pieces' pairs are measured as covers only (None), and the report is unchanged."""
+    _, _, points, _ = simulate_scene(8, 2024, kind="debris", camera=Camera())
+    seen = []
+    measure = robust._measure_region
+
+    def recorded(*args, **kwargs):
+        region = measure(*args, **kwargs)
+        seen.append((kwargs.get("cover_only", False), None if region is None else region.obj.type))
+        return region
+
+    monkeypatch.setattr(robust, "_measure_region", recorded)
+    result = robust.run_robust(points, Config())
+    assert result.anomaly_type == "other" and result.status == "abnormal"
+    cover_only = [kind for only, kind in seen if only]
+    assert cover_only and all(kind in (None, "manhole_cover") for kind in cover_only)
+    assert any(kind == "other" for only, kind in seen if not only)  # the main pass measures each object in full
+
+    # measured in full everywhere, the searches find no more and the decision is the same
+    monkeypatch.setattr(robust, "_measure_region",
+                        lambda *args, **kwargs: measure(*args, **{**kwargs, "cover_only": False}))
+    full = robust.run_robust(points, Config())
+    assert (full.status, full.anomaly_type, full.height_m) == (result.status, result.anomaly_type, result.height_m)
+    assert [(o.type, len(o.index)) for o in full.objects] == [(o.type, len(o.index)) for o in result.objects]

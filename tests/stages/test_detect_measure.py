@@ -99,3 +99,36 @@ def test_a_level_start_keeps_a_frame_piece_on_one_side_from_leaning_the_lid_plan
     level = fit_height_plane(xy, h, weight, level_start=True)
     assert np.hypot(*plain.gradient) > 0.01  # the plain trimmed fit keeps the frame's lean (over half a degree)
     assert np.hypot(*level.gradient) < 0.004 and abs(level.coef[2] - 0.036) < 0.001  # within ~4 standard errors
+
+
+def test_a_plane_through_cells_in_one_row_is_not_fitted():
+    """Cells in one row fix no tilt across it: no plane, however the rounding of the sums falls.
+
+    The level start of a small region kept the cells of one row of 1 cm cells (the two of the next row
+    stood 7 mm lower); with sums rounded differently the 3 x 3 normal equations solved to a slope of
+    garbage instead of failing.
+    """
+    from manholescan.measure.planes import fit_height_plane
+
+    row = np.c_[0.413 + 0.01 * np.arange(12), np.full(12, 0.8386490087366013)]
+    xy = np.r_[row, [[0.473, 0.8486490087366013], [0.533, 0.8486490087366013]]]
+    h = np.r_[np.random.default_rng(2).normal(-0.0065, 0.001, 12), -0.0137, -0.0135]
+    weight = np.r_[np.arange(12) % 4 + 1.0, 1.0, 1.0]
+    assert fit_height_plane(xy, h, weight, level_start=True) is None
+    assert fit_height_plane(row, h[:12], weight[:12]) is None
+    two_rows = fit_height_plane(xy, np.r_[h[:12], -0.0065, -0.0065], weight)  # the second row within the band
+    assert two_rows is not None and np.isfinite(two_rows.coef).all()
+
+
+def test_fit_height_plane_matches_a_weighted_least_squares_solve():
+    """The normal equations from the weighted sums give numpy's weighted least-squares plane (no trimming needed)."""
+    from manholescan.measure.planes import fit_height_plane
+
+    rng = np.random.default_rng(5)
+    xy = rng.uniform(-0.5, 0.5, (400, 2))
+    h = 0.02 * xy[:, 0] - 0.01 * xy[:, 1] + 0.004 + rng.normal(0, 0.001, 400)
+    weight = rng.integers(1, 9, 400).astype(float)
+    plane = fit_height_plane(xy, h, weight, rounds=0, centre=np.zeros(2))
+    sw = np.sqrt(weight)
+    expected = np.linalg.lstsq(np.c_[xy, np.ones(400)] * sw[:, None], h * sw, rcond=None)[0]
+    assert np.allclose(plane.coef, expected, atol=1e-12)

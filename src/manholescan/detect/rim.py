@@ -8,7 +8,7 @@ import numpy as np
 
 from .._stats import robust_sigma
 from ..measure.planes import LocalPlane
-from ..segment.cells import disk_cells
+from ..segment.cells import bounding_window, disk_cells
 from ..segment.grid import HeightGrid
 from .shapes import CircleModel, RectangleModel
 
@@ -20,7 +20,9 @@ def edge_midpoints(grid: HeightGrid, region: np.ndarray, across: np.ndarray | No
     and are left out, so a partly hidden lid is fitted on what is seen of its rim. ``across`` further
     restricts the outside cells (e.g. to those off the lid's plane: no height step, no edge).
     """
-    valid = grid.valid if across is None else grid.valid & across
+    win = bounding_window(region, 1)  # every region cell's neighbours lie in it (or beyond the map)
+    grid, region = grid.crop(win), region[win]
+    valid = grid.valid if across is None else grid.valid & across[win]
     points = []
     for axis, step in ((0, 1), (0, -1), (1, 1), (1, -1)):
         neighbour_in = np.roll(region, -step, axis=axis)

@@ -53,16 +53,17 @@ def strongest_ring(marked: np.ndarray, seen: np.ndarray, radii_cells: np.ndarray
     p0 = float(marked.sum()) / max(1, int(seen.sum()))
     reach = int(np.ceil(max(radii_cells) + 1.0))
     shape = tuple(fft.next_fast_len(n + 2 * reach + 1, real=True) for n in marked.shape)
-    f_marked = fft.rfft2(marked.astype(np.float64), shape)
-    f_seen = fft.rfft2(seen.astype(np.float64), shape)
+    # the convolutions count cells (0/1 masks and kernels): single precision, rounded, gives them exactly
+    f_marked = fft.rfft2(marked.astype(np.float32), shape)
+    f_seen = fft.rfft2(seen.astype(np.float32), shape)
     best: RingVote | None = None
     for radius in radii_cells:
         kernel = ring_kernel(float(radius))
         k = kernel.shape[0] // 2
-        f_kernel = fft.rfft2(kernel, shape)
+        f_kernel = fft.rfft2(kernel.astype(np.float32), shape)
         crop = (slice(k, k + marked.shape[0]), slice(k, k + marked.shape[1]))
-        votes = fft.irfft2(f_marked * f_kernel, shape)[crop]
-        band = fft.irfft2(f_seen * f_kernel, shape)[crop]
+        votes = np.rint(fft.irfft2(f_marked * f_kernel, shape)[crop]).astype(np.float64)
+        band = np.rint(fft.irfft2(f_seen * f_kernel, shape)[crop]).astype(np.float64)
         enough = band >= min_seen_share * kernel.sum()
         if not enough.any():
             continue
@@ -71,7 +72,7 @@ def strongest_ring(marked: np.ndarray, seen: np.ndarray, radii_cells: np.ndarray
         at = np.unravel_index(int(np.argmax(excess)), excess.shape)
         if best is None or excess[at] > best.excess:
             best = RingVote(np.array(at, dtype=np.float64), float(radius), float(votes[at] / max(band[at], 1.0)),
-                            int(round(band[at])), float(excess[at]))
+                            int(band[at]), float(excess[at]))
     return best
 
 

@@ -43,7 +43,12 @@ def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, round
     it, the lean widens the residuals' MAD, and the trimmed refits keep the frame and the lean.
     """
     origin = xy.mean(axis=0) if centre is None else np.asarray(centre, dtype=np.float64)
-    design = np.c_[xy - origin, np.ones(len(xy))]
+    h = np.asarray(h, dtype=np.float64)
+    weight = np.asarray(weight, dtype=np.float64)
+    x, y = xy[:, 0] - origin[0], xy[:, 1] - origin[1]
+    # each round's normal equations are weighted sums of these columns: one product with the round's
+    # weights (zero off the kept cells) instead of copying the kept rows of the design
+    columns = np.vstack([x * x, x * y, y * y, x, y, x * h, y * h, h])
     keep = np.ones(len(h), dtype=bool)
     if level_start and len(h) >= 3:
         middle = float(np.median(h))
@@ -52,15 +57,18 @@ def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, round
     for _ in range(rounds + 1):
         if keep.sum() < 3:
             break
-        a, w = design[keep], weight[keep]
-        aw = a * w[:, None]
-        normal = aw.T @ a
-        try:  # the 3 x 3 normal equations: the design is centred, so they are well conditioned
-            coef = np.linalg.solve(normal, aw.T @ h[keep])
+        wk = np.where(keep, weight, 0.0)
+        sxx, sxy, syy, sx, sy, sxh, syh, sh = columns @ wk
+        total = float(wk.sum())
+        if not _spans_an_area(sxx, sxy, syy, sx, sy, total):
+            break  # the cells lie on a line (a row of cells): no tilt across it
+        normal = np.array([[sxx, sxy, sx], [sxy, syy, sy], [sx, sy, total]])
+        try:  # the 3 x 3 normal equations: the coordinates are centred, so they are well conditioned
+            coef = np.linalg.solve(normal, np.array([sxh, syh, sh]))
         except np.linalg.LinAlgError:
             break
-        residual = h - design @ coef
-        kept = residual[keep]
+        residual = h - (coef[0] * x + coef[1] * y + coef[2])
+        kept, w = residual[keep], weight[keep]
         fit = (coef, float(np.sqrt(np.average(kept**2, weights=w))), normal, w, kept)
         middle = float(np.median(kept))
         spread = 1.4826 * float(np.median(np.abs(kept - middle)))  # robust_sigma(kept), its median reused
@@ -69,6 +77,21 @@ def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, round
         return None
     coef, sigma, normal, w, kept = fit  # the slope's standard error only for the plane returned
     return LocalPlane(coef, sigma, len(kept), origin, _slope_error(normal, w, kept))
+
+
+def _spans_an_area(sxx: float, sxy: float, syy: float, sx: float, sy: float, total: float) -> bool:
+    """Whether weighted positions with these sums (of w x^2, w x y, w y^2, w x, w y, w) spread over an area.
+
+    The smaller axis of their covariance must exceed a 1e-9 share of its trace: cells in one row or
+    column have none (rounding only), while a row of 1 cm cells 10 m long with one cell beside it has 1e-8.
+    """
+    if total <= 0:
+        return False
+    mx, my = sx / total, sy / total
+    cxx, cyy, cxy = sxx / total - mx * mx, syy / total - my * my, sxy / total - mx * my
+    trace = cxx + cyy
+    smaller = 0.5 * trace - float(np.hypot(0.5 * (cxx - cyy), cxy))
+    return trace > 0 and smaller > 1e-9 * trace
 
 
 def _slope_error(normal: np.ndarray, weight: np.ndarray, residual: np.ndarray) -> float:

@@ -82,11 +82,13 @@ def polygon_cells(grid: HeightGrid, corners: np.ndarray) -> np.ndarray:
 
 def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, others: np.ndarray,
                     cfg: Config, points: PointHeights | None = None, walls: np.ndarray | None = None,
-                    blur_m: float = 0.0) -> Region | None:
+                    blur_m: float = 0.0, cover_only: bool = False) -> Region | None:
     """Local road, lid plane, outline, type and heights of one off-road region (``others``: other regions' cells).
 
     ``walls``: cells known not to be lid whatever their mean (a gap's walls, see ``_cover_from_gap_walls``).
     ``blur_m``: ``height`` is a map smoothed over that width (``_cover_on_the_smoothed_map``).
+    ``cover_only``: None unless the region is a cover (the searches where only a cover counts skip an
+    other object's heights).
 
     Everything after the region's cells runs on the window of the map that the road ring can reach
     (the region plus ``robust_ring_outer_m``): the same result as on the whole map, at a fraction of the
@@ -96,7 +98,7 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
     pad = int(np.ceil(cfg.robust_ring_outer_m / grid.cell_m)) + 2
     win = bounding_window(filled, pad)
     region = _measure_window(grid.crop(win), height[win], filled[win], others[win], cfg, points, grid,
-                             None if walls is None else walls[win], blur_m)
+                             None if walls is None else walls[win], blur_m, cover_only)
     if region is None:
         return None
     if region.obj.type == "manhole_cover":
@@ -108,7 +110,7 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
             grown = filled | outline
             win2 = bounding_window(grown, pad)
             again = _measure_window(grid.crop(win2), height[win2], grown[win2], others[win2] & ~grown[win2], cfg,
-                                    points, grid, None if walls is None else walls[win2], blur_m)
+                                    points, grid, None if walls is None else walls[win2], blur_m, cover_only=True)
             if again is not None and again.obj.type == "manhole_cover":
                 region, win = again, win2
 
@@ -122,7 +124,7 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
 
 def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, others: np.ndarray, cfg: Config,
                     points: PointHeights | None, whole: HeightGrid, walls: np.ndarray | None = None,
-                    blur_m: float = 0.0) -> Region | None:
+                    blur_m: float = 0.0, cover_only: bool = False) -> Region | None:
     """_measure_region on a window ``grid`` of the ``whole`` map.
 
     The road ring takes every seen cell around the region but those of other regions, whatever its
@@ -286,6 +288,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
             partial=partial, polygon=rect.corners if shape == "square" else None,
         )
         return Region(filled, obj, lid)
+    if cover_only:
+        return None
     region_ij = np.argwhere(filled & valid)
     values = height[tuple(region_ij.T)]  # over the global road: an object's own level, not the ring's
     centre_xy = grid.centres(region_ij).mean(axis=0)
@@ -405,9 +409,10 @@ def _cover_from_gap_walls(grid: HeightGrid, height: np.ndarray, h: np.ndarray, n
     min_cells = cfg.robust_min_object_area_m2 / grid.cell_m**2
     for lab in [i + 1 for i in np.argsort(-sizes) if sizes[i] >= min_cells][:3]:
         comp = labels == lab
-        if _disk_inside_arc(grid, comp, cfg) is None:
+        # without a wall cell it is an off-road region alone, already measured as it is
+        if not (comp & walls).any() or _disk_inside_arc(grid, comp, cfg) is None:
             continue
-        region = _measure_region(grid, height, comp, big & ~comp, cfg, points, walls)
+        region = _measure_region(grid, height, comp, big & ~comp, cfg, points, walls, cover_only=True)
         if region is not None and region.obj.type == "manhole_cover":
             return region
     return None
@@ -451,7 +456,7 @@ def _cover_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, 
     inside = _disk_inside_arc(grid, comp, cfg)
     region = None
     if inside is not None and seen[inside].mean() >= 0.5:
-        region = _measure_region(grid, height, inside, big & ~inside, cfg, points, comp)
+        region = _measure_region(grid, height, inside, big & ~inside, cfg, points, comp, cover_only=True)
     circle = region if region is not None and region.obj.type == "manhole_cover" else None
     if circle is not None:  # a lid found: is its ring a square's? (only then: a square vote fits noise more freely)
         square = _square_from_gap_ring(grid, height, big, cfg, points, marked, blocks, vote, step, seen)
@@ -501,7 +506,7 @@ def _square_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray,
     inside = polygon_cells(grid, corners) | comp
     if seen[inside].mean() < 0.5:
         return None
-    region = _measure_region(grid, height, inside, big & ~inside, cfg, points, comp)
+    region = _measure_region(grid, height, inside, big & ~inside, cfg, points, comp, cover_only=True)
     if region is None or region.obj.type != "manhole_cover" or region.obj.shape != "square":
         return None
     return region
@@ -538,7 +543,7 @@ def _pieces_of_one_ring(grid: HeightGrid, height: np.ndarray, labels: np.ndarray
     if (sizes >= _min_lid_hull_cells(grid, cfg)).any():
         return None
     disk = _disk_inside_arc(grid, big, cfg)
-    cover = None if disk is None else _measure_region(grid, height, disk, big & ~disk, cfg, points)
+    cover = None if disk is None else _measure_region(grid, height, disk, big & ~disk, cfg, points, cover_only=True)
     if cover is None or cover.obj.type != "manhole_cover":
         return None, set(), big
     return cover, {lab for lab in order if (labels[cover.cells] == lab).any()}, big
@@ -564,7 +569,7 @@ def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region
     if union is not None and not (tried is not None and np.array_equal(union, tried)):
         disk = _disk_inside_arc(grid, union, cfg)
         if disk is not None:
-            merged = _measure_region(grid, height, disk, big & ~disk, cfg, points)
+            merged = _measure_region(grid, height, disk, big & ~disk, cfg, points, cover_only=True)
             if merged is not None and merged.obj.type == "manhole_cover":
                 on_ring = [r for r in pieces if (r.comp & merged.cells).any()]
                 return [r for r in regions if all(r is not p for p in on_ring)] + [merged]
@@ -575,23 +580,26 @@ def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region
             if hull_cell_count(a.cells | b.cells) < min_cells:
                 continue
             pair = hull_mask(a.cells | b.cells)
-            merged = _measure_region(grid, height, pair, big & ~pair, cfg, points)
+            merged = _measure_region(grid, height, pair, big & ~pair, cfg, points, cover_only=True)
             if merged is not None and merged.obj.type == "manhole_cover":
                 return [r for r in regions if r is not a and r is not b] + [merged]
     return regions
 
 
-def border_share(xy: np.ndarray, member: np.ndarray, *, cell_m: float = 0.02) -> float:
-    """Share of the cloud's outer border cells (top view, ``cell_m``) that hold ``member`` points."""
+def border_shares(xy: np.ndarray, members: list[np.ndarray], *, cell_m: float = 0.02) -> list[float]:
+    """Per mask of ``members``, the share of the cloud's outer border cells (top view, ``cell_m``) holding its points."""
     ij = np.floor((xy - xy.min(axis=0)) / cell_m).astype(np.int64) + 1
     shape = tuple(ij.max(axis=0) + 2)
     seen = np.zeros(shape, dtype=bool)
     seen[ij[:, 0], ij[:, 1]] = True
     seen = fill_holes(ndimage.binary_closing(seen, EIGHT, iterations=2))
     border = seen & ~ndimage.binary_erosion(seen, EIGHT, iterations=2)
-    hit = np.zeros(shape, dtype=bool)
-    hit[ij[member, 0], ij[member, 1]] = True
-    return float((border & hit).sum() / max(1, border.sum()))
+    shares = []
+    for member in members:
+        hit = np.zeros(shape, dtype=bool)
+        hit[ij[member, 0], ij[member, 1]] = True
+        shares.append(float((border & hit).sum() / max(1, border.sum())))
+    return shares
 
 
 def stray_cells(valid: np.ndarray, cell_m: float, *, min_area_m2: float = 0.01) -> np.ndarray:
@@ -634,8 +642,10 @@ def road_plane(sample: np.ndarray, cfg: Config, rng: np.random.Generator) -> tup
     if road_around_lid(xy[second_in], xy[inliers], cfg):
         return second, second_in, True
     large = second_in.sum() >= cfg.min_road_fraction * len(sample)
-    if large and border_share(xy, second_in) > border_share(xy, inliers):
-        return second, second_in, False
+    if large:
+        second_share, first_share = border_shares(xy, [second_in, inliers])
+        if second_share > first_share:
+            return second, second_in, False
     return first, inliers, False
 
 
@@ -646,6 +656,8 @@ def road_around_lid(road_xy: np.ndarray, lid_xy: np.ndarray, cfg: Config) -> boo
     convex hull holds 90 % of the patch's points, and the patch's hull under half of the road's.
     """
     lid_m = max(2.0 * cfg.cover_radius_max_m, np.sqrt(2.0) * cfg.square_side_max_m)
+    if len(lid_xy) and float(np.ptp(lid_xy, axis=0).max()) > lid_m:  # wider than a lid already along an axis
+        return False
     return (span_m(lid_xy) <= lid_m and hull_share(road_xy, lid_xy) >= 0.9
             and hull_share(lid_xy, road_xy) < 0.5)
 
@@ -690,7 +702,7 @@ def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: floa
         if blur_cells:
             comp = _grown_to_half_level(grid, height, comp, blur_cells)
         region = _measure_region(grid, height, comp, big & ~comp, cfg, points,
-                                 blur_m=blur_cells * grid.cell_m)
+                                 blur_m=blur_cells * grid.cell_m, cover_only=True)
         if region is not None and region.obj.type == "manhole_cover":
             return region
     return None
