@@ -1,6 +1,6 @@
 """Per-frame speed and memory of one inspection on simulated 640x480 frames (the camera-rate issue).
 
-    python benchmarks/bench_frame.py [--frames 5] [--repeats 5] [--paper-repeats 2] [--reference-frames 3]
+    python benchmarks/bench_frame.py [--frames 10] [--repeats 5] [--paper-repeats 2] [--reference-frames 3]
                                      [--settings one all] [--output benchmarks/PERFORMANCE.md] [--quick] [--profile]
 
 Simulates frames with and without a cover (sunk cover, flush cover, bare road, box, raised cover, ...;
@@ -387,8 +387,8 @@ def _method_table(result: dict, info: dict) -> list[str]:
 def _per_frame(result: dict, info: dict) -> list[str]:
     import numpy as np
 
-    head = ["| frame | kind | points | truth | robust | paper | reference | paper ms (median) | reference ms | "
-            "speed-up |", "|---|---|---:|---|---|---|---|---:|---:|---:|"]
+    head = ["| frame | kind | points | truth | robust | paper | reference | robust ms (median / max) | "
+            "paper ms (median) | reference ms | speed-up |", "|---|---|---:|---|---|---|---|---:|---:|---:|---:|"]
     lines = []
     for f in info["frames"]:
         i = f["index"]
@@ -396,14 +396,16 @@ def _per_frame(result: dict, info: dict) -> list[str]:
         for method in ("robust", "paper", "reference"):
             rows = [r for r in result["runs"][method] if r["frame"] == i]
             cells.append("-" if not rows else f"{rows[0]['status']} / {rows[0]['type']} / {rows[0]['height_cm']:.2f} cm")
+        robust = [r["wall_ms"] for r in result["runs"]["robust"] if r["frame"] == i]
         paper = [r["wall_ms"] for r in result["runs"]["paper"] if r["frame"] == i]
         ref = [r["wall_ms"] for r in result["runs"]["reference"] if r["frame"] == i]
         pm = float(np.median(paper)) if paper else None
         rm = float(np.median(ref)) if ref else None
         truth = f["truth"]
         tcell = f"{truth.get('anomaly_type', '?')} {float(truth.get('true_height_cm', 0.0)):.2f} cm"
+        robust_ms = f"{np.median(robust):.1f} / {max(robust):.1f}" if robust else "-"
         lines.append(f"| {i} | {f['kind']} | {f['points']} | {tcell} | {cells[0]} | {cells[1]} | {cells[2]} | "
-                     f"{'-' if pm is None else f'{pm:.0f}'} | {'-' if rm is None else f'{rm:.0f}'} | "
+                     f"{robust_ms} | {'-' if pm is None else f'{pm:.0f}'} | {'-' if rm is None else f'{rm:.0f}'} | "
                      f"{'-' if pm is None or rm is None else f'{rm / pm:.1f}x'} |")
     return head + lines
 
@@ -575,7 +577,8 @@ def profile_main(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------------- main
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--frames", type=int, default=5, help="frames (kinds cycle: sunk, flush, road, box, raised, ...)")
+    parser.add_argument("--frames", type=int, default=10,
+                        help="frames (kinds cycle: sunk, flush, road, box, raised, tilted, square, pothole, debris, bump)")
     parser.add_argument("--repeats", type=int, default=5, help="runs per frame of robust")
     parser.add_argument("--paper-repeats", type=int, default=2, help="runs per frame of --method paper")
     parser.add_argument("--reference-frames", type=int, default=3, help="frames of the reference (at most 3)")
