@@ -73,6 +73,39 @@ def test_top_level_reads_a_flat_top_where_the_98th_percentile_stands_two_sigmas_
     assert abs(top_level(level, core, q98, 3.0) - 0.05) < 0.35 * noise_m
 
 
+def test_top_level_reads_a_leaning_top_at_its_highest_point():
+    """A debris lump's top plane leans (the truth is its highest point): the median of the band lies below it."""
+    from manholescan.measure.height import top_level
+
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        level = rng.normal(0.0, 0.001, (60, 60))
+        core = np.zeros((60, 60), dtype=bool)
+        core[20:40, 20:40] = True  # a 20 x 20 cell top (1 cm cells) rising 1.5 mm per cell: 0.05 at its edge
+        ii = np.arange(60)[:, None] * np.ones((1, 60))
+        level[core] += 0.05 - 0.0015 * (39 - ii[core])
+        q98 = float(np.quantile(level[core], 0.98))
+        assert abs(top_level(level, core, q98, 3.0) - 0.05) < 0.0004  # the band's median read 0.5-0.9 mm low
+
+
+def test_top_level_on_noise_correlated_over_neighbouring_cells():
+    """A flat top under depth noise correlated over about two cells: the band about the top is not read narrow."""
+    from scipy import ndimage
+
+    from manholescan.measure.height import top_level
+
+    for seed in range(5):
+        rng = np.random.default_rng(seed)
+        noise = ndimage.gaussian_filter(rng.normal(0.0, 1.0, (80, 80)), 1.0)
+        level = 0.004 * noise / noise.std()  # 4 mm per cell, correlated over about a cell
+        core = np.zeros((80, 80), dtype=bool)
+        core[15:65, 15:65] = True
+        level[core] += 0.05
+        q98 = float(np.quantile(level[core], 0.98))
+        # within 1.1 sigma; the median of the band a 3 x 3 median's sigma set stood 1.4-1.8 sigma high
+        assert abs(top_level(level, core, q98, 3.0) - 0.05) < 0.0044
+
+
 def test_top_level_keeps_a_small_lump_and_never_rises_above_the_quantile():
     from manholescan.measure.height import top_level
 

@@ -7,6 +7,7 @@ from scipy import ndimage
 
 from .._stats import robust_sigma
 from ..segment.cells import bounding_window
+from .planes import fit_height_plane
 
 
 def extreme_height_m(heights_m: np.ndarray) -> tuple[float, float, float]:
@@ -25,15 +26,25 @@ def extreme_height_m(heights_m: np.ndarray) -> tuple[float, float, float]:
 
 
 def top_level(level: np.ndarray, core: np.ndarray, top_quantile_m: float, sigmas: float) -> float:
-    """An object's top level (robust method, step 10): the median of its core cells near its top quantile.
+    """An object's top (robust method, step 10): the highest point of the plane through its core cells near its top quantile.
 
     Those are the cells within ``sigmas`` cell sigmas below ``top_quantile_m``; the cell sigma is the robust
-    sigma of the core cells about their 3 x 3 median (the cells' own scatter, slopes removed). On a flat
-    top the 98th percentile of hundreds of noisy cell means stands about two sigmas above it; the cells
-    within three sigmas below that are the top's, and their median is its level. Never above the quantile.
+    sigma of the core cells about their 5 x 5 median (the cells' own scatter, slopes removed; a 3 x 3
+    median follows depth noise correlated over a cell or two and reads it low). On a flat top the 98th
+    percentile of hundreds of noisy cell means stands about two sigmas above it; the cells within three
+    sigmas below that are the top's. The top is a surface, not a level: a lump's top plane leans, and the
+    object's height is its highest point, which the median of those cells lies below; a trimmed plane
+    through them (``fit_height_plane``) read at its highest cell gives it, and on a flat top their mean.
+    Never above the quantile; the median of the cells where they are too few for a plane.
     """
-    win = bounding_window(core, 1)
-    scatter = (level[win] - ndimage.median_filter(level[win], size=3))[core[win]]
-    values = level[win][core[win]]
-    top = values[values >= top_quantile_m - sigmas * robust_sigma(scatter)]
-    return min(float(np.median(top)), top_quantile_m) if len(top) else top_quantile_m
+    win = bounding_window(core, 2)
+    lv, inside = level[win], core[win]
+    scatter = (lv - ndimage.median_filter(lv, size=5))[inside]
+    top = inside & (lv >= top_quantile_m - sigmas * robust_sigma(scatter))
+    values = lv[top]
+    if len(values) == 0:
+        return top_quantile_m
+    ij = np.argwhere(top).astype(np.float64)
+    plane = fit_height_plane(ij, values, np.ones(len(values))) if len(values) >= 6 else None
+    highest = float(np.median(values)) if plane is None else float(plane.at(ij).max())
+    return min(highest, top_quantile_m)
