@@ -409,8 +409,7 @@ def _cover_from_gap_walls(grid: HeightGrid, height: np.ndarray, h: np.ndarray, n
     min_cells = cfg.robust_min_object_area_m2 / grid.cell_m**2
     for lab in [i + 1 for i in np.argsort(-sizes) if sizes[i] >= min_cells][:3]:
         comp = labels == lab
-        # without a wall cell it is an off-road region alone, already measured as it is
-        if not (comp & walls).any() or _disk_inside_arc(grid, comp, cfg) is None:
+        if _disk_inside_arc(grid, comp, cfg) is None:
             continue
         region = _measure_region(grid, height, comp, big & ~comp, cfg, points, walls, cover_only=True)
         if region is not None and region.obj.type == "manhole_cover":
