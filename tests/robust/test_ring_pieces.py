@@ -71,3 +71,23 @@ def test_searches_for_a_cover_only_skip_the_heights_of_other_objects(monkeypatch
     full = robust.run_robust(points, Config())
     assert (full.status, full.anomaly_type, full.height_m) == (result.status, result.anomaly_type, result.height_m)
     assert [(o.type, len(o.index)) for o in full.objects] == [(o.type, len(o.index)) for o in result.objects]
+
+
+def test_a_speed_bump_across_the_view_is_not_measured_again_as_a_lid_under_the_noise(monkeypatch):
+    """The bump of bench_frame.py raises the border noise, so the search under the noise threshold runs; its
+    region's edge is no lid-sized circle, so it is not measured again (it was: a second ~5 ms measurement)."""
+    _, _, points, _ = simulate_scene(9, 2024, kind="speed_bump", camera=Camera())
+    calls = []
+    measure = robust._measure_region
+
+    def counted(*args, **kwargs):
+        calls.append(kwargs.get("cover_only", False))
+        return measure(*args, **kwargs)
+
+    monkeypatch.setattr(robust, "_measure_region", counted)
+    searched = []
+    under = robust._cover_under_the_noise
+    monkeypatch.setattr(robust, "_cover_under_the_noise", lambda *a, **k: searched.append(1) or under(*a, **k))
+    result = robust.run_robust(points, Config())
+    assert searched  # the search ran
+    assert (result.status, result.anomaly_type) == ("abnormal", "other") and calls == [False]

@@ -726,16 +726,21 @@ def _cover_below_the_floor(grid: HeightGrid, height: np.ndarray, scatter: float,
     for region in regions:
         if region.obj.height_m >= 2 * cfg.robust_object_threshold_m:
             taken |= region.cells
-    largest_m = max(cfg.cover_radius_max_m, cfg.square_side_max_m / np.sqrt(2.0)) + grid.cell_m
 
     def lid_like(comp: np.ndarray) -> bool:
-        if (comp & taken).any():
-            return False
-        circle = CircleModel.from_estimate(edge_midpoints(grid, comp))
-        return (circle is not None and 0.75 * cfg.robust_cover_radius_min_m <= circle.radius_m <= 1.25 * largest_m
-                and circle.rms_m <= circle.radius_m / 3.0)
+        return not (comp & taken).any() and _edge_is_lid_sized(grid, comp, cfg)
 
     return _cover_under_the_noise(grid, height, threshold, cfg, points, candidate=lid_like)
+
+
+def _edge_is_lid_sized(grid: HeightGrid, comp: np.ndarray, cfg: Config) -> bool:
+    """Whether a region's edge is roughly a lid-sized circle: radius within 0.75 x the smallest lid's and
+    1.25 x the largest's, RMS within a third of it (lids 1-25 % with the junk their region picks up, a
+    square 6 %; a bare road's undulation blob 44 %, a speed bump across the view metres)."""
+    largest_m = max(cfg.cover_radius_max_m, cfg.square_side_max_m / np.sqrt(2.0)) + grid.cell_m
+    circle = CircleModel.from_estimate(edge_midpoints(grid, comp))
+    return (circle is not None and 0.75 * cfg.robust_cover_radius_min_m <= circle.radius_m <= 1.25 * largest_m
+            and circle.rms_m <= circle.radius_m / 3.0)
 
 
 def _grown_to_half_level(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, blur_cells: int) -> np.ndarray:
@@ -904,7 +909,8 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             low_threshold = max(cfg.robust_object_threshold_m, cfg.robust_noise_sigmas * scatter)
             low = None
             if low_threshold < threshold:
-                low = _cover_under_the_noise(grid, height, low_threshold, cfg, points)
+                low = _cover_under_the_noise(grid, height, low_threshold, cfg, points,
+                                             candidate=lambda comp: _edge_is_lid_sized(grid, comp, cfg))
             if low is None and low_threshold > cfg.robust_object_threshold_m:
                 # the cells' own noise keeps a lid under the threshold: averaged over 5 cm it may not
                 low = _cover_on_the_smoothed_map(grid, height, band, threshold, cfg, points)
