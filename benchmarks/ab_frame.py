@@ -61,12 +61,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--method", default="robust")
     parser.add_argument("--frames", type=int, default=10, help="how many of bench_frame's frame kinds (10: all)")
     args = parser.parse_args(argv)
-    for src in (args.old, args.new):
-        if not (src / "manholescan" / "__init__.py").is_file():
-            print(f"ab_frame: {src} is not a src folder holding manholescan", file=sys.stderr)
-            return 2
     sys.path.insert(0, str(HERE))
-    from bench_frame import KINDS, make_frames
+    from bench_frame import KINDS, make_frames, not_a_src_tree
+
+    bad = not_a_src_tree((args.old, args.new))
+    if bad is not None:
+        print(f"ab_frame: {bad} is not a src folder holding manholescan", file=sys.stderr)
+        return 2
 
     with tempfile.TemporaryDirectory() as tmp:
         info = make_frames(Path(tmp), KINDS[: args.frames])

@@ -71,12 +71,13 @@ def main(argv: list[str] | None = None) -> int:
         print("ab_instructions: valgrind is not on the PATH (install it, e.g. apt-get install valgrind)",
               file=sys.stderr)
         return 2
-    for src in (args.old, args.new):
-        if not (src / "manholescan" / "__init__.py").is_file():
-            print(f"ab_instructions: {src} is not a src folder holding manholescan", file=sys.stderr)
-            return 2
     sys.path.insert(0, str(HERE))
-    from bench_frame import KINDS, make_frames
+    from bench_frame import KINDS, make_frames, not_a_src_tree
+
+    bad = not_a_src_tree((args.old, args.new))
+    if bad is not None:
+        print(f"ab_instructions: {bad} is not a src folder holding manholescan", file=sys.stderr)
+        return 2
 
     with tempfile.TemporaryDirectory() as tmp:
         info = make_frames(Path(tmp), KINDS[: args.frames])

@@ -87,6 +87,11 @@ def _env(setting: str) -> dict[str, str]:
 
 
 # ---------------------------------------------------------------------------------------- the frames
+def not_a_src_tree(trees) -> Path | None:
+    """The first of ``trees`` that is not a src folder holding manholescan (for the A/B scripts), or None."""
+    return next((Path(t) for t in trees if not (Path(t) / "manholescan" / "__init__.py").is_file()), None)
+
+
 def make_frames(data: Path, kinds: tuple[str, ...]) -> dict:
     """Simulate the frames into ``data`` (npz + PLY + PNG); return their description."""
     import numpy as np
