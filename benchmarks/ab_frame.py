@@ -13,13 +13,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from bench_frame import ab_frames, tree_env, trees_ok
 
 CHILD = """
 import json, sys, time
@@ -45,9 +46,7 @@ print(json.dumps(out))
 
 def run_tree(src: Path, frames: Path, repeats: int, method: str) -> list:
     """One subprocess on one source tree: [ms, type, height_cm] per frame."""
-    env = {**os.environ, "PYTHONPATH": str(src), **{k: "1" for k in
-                                                     ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}}
-    done = subprocess.run([sys.executable, "-c", CHILD, str(frames), str(repeats), method], env=env,
+    done = subprocess.run([sys.executable, "-c", CHILD, str(frames), str(repeats), method], env=tree_env(src),
                           capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -61,17 +60,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--method", default="robust")
     parser.add_argument("--frames", type=int, default=10, help="how many of bench_frame's frame kinds (10: all)")
     args = parser.parse_args(argv)
-    sys.path.insert(0, str(HERE))
-    from bench_frame import KINDS, make_frames, not_a_src_tree
-
-    bad = not_a_src_tree((args.old, args.new))
-    if bad is not None:
-        print(f"ab_frame: {bad} is not a src folder holding manholescan", file=sys.stderr)
+    if not trees_ok("ab_frame", (args.old, args.new)):
         return 2
-
     with tempfile.TemporaryDirectory() as tmp:
-        info = make_frames(Path(tmp), KINDS[: args.frames])
-        frames = Path(tmp) / "frames.npz"
+        info, frames = ab_frames(Path(tmp), args.frames)
         rows = {"old": [], "new": []}
         for _ in range(args.rounds):
             for name, src in (("old", args.old), ("new", args.new)):

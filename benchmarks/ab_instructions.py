@@ -16,7 +16,6 @@ Frames: ``bench_frame.make_frames``, its ten kinds or the first ``--frames``.
 from __future__ import annotations
 
 import argparse
-import os
 import re
 import shutil
 import subprocess
@@ -26,6 +25,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from bench_frame import ab_frames, tree_env, trees_ok
 
 CHILD = """
 import sys
@@ -42,11 +43,9 @@ for _ in range(runs):
 
 def instructions(src: Path, frames: Path, index: int, runs: int, method: str) -> int:
     """Instructions of one process that loads the frames and inspects frame ``index`` ``runs`` times."""
-    env = {**os.environ, "PYTHONPATH": str(src), **{k: "1" for k in
-                                                     ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}}
     done = subprocess.run(["valgrind", "--tool=cachegrind", "--cache-sim=no", "--cachegrind-out-file=/dev/null",
                            sys.executable, "-c", CHILD, str(frames), str(index), str(runs), method],
-                          env=env, capture_output=True, text=True, check=True)
+                          env=tree_env(src), capture_output=True, text=True, check=True)
     found = re.search(r"I\s+refs:\s+([\d,]+)", done.stderr)
     if found is None:
         raise RuntimeError(f"no instruction count in valgrind's output: {done.stderr[-300:]}")
@@ -71,17 +70,10 @@ def main(argv: list[str] | None = None) -> int:
         print("ab_instructions: valgrind is not on the PATH (install it, e.g. apt-get install valgrind)",
               file=sys.stderr)
         return 2
-    sys.path.insert(0, str(HERE))
-    from bench_frame import KINDS, make_frames, not_a_src_tree
-
-    bad = not_a_src_tree((args.old, args.new))
-    if bad is not None:
-        print(f"ab_instructions: {bad} is not a src folder holding manholescan", file=sys.stderr)
+    if not trees_ok("ab_instructions", (args.old, args.new)):
         return 2
-
     with tempfile.TemporaryDirectory() as tmp:
-        info = make_frames(Path(tmp), KINDS[: args.frames])
-        frames = Path(tmp) / "frames.npz"
+        info, frames = ab_frames(Path(tmp), args.frames)
         jobs = [(tree, f["index"]) for f in info["frames"] for tree in (args.old, args.new)]
         with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
             counts = list(pool.map(lambda job: per_inspection(job[0], frames, job[1], args.method), jobs))

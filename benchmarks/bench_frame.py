@@ -87,9 +87,22 @@ def _env(setting: str) -> dict[str, str]:
 
 
 # ---------------------------------------------------------------------------------------- the frames
-def not_a_src_tree(trees) -> Path | None:
-    """The first of ``trees`` that is not a src folder holding manholescan (for the A/B scripts), or None."""
-    return next((Path(t) for t in trees if not (Path(t) / "manholescan" / "__init__.py").is_file()), None)
+def trees_ok(prog: str, trees) -> bool:
+    """Whether every one of ``trees`` is a src folder holding manholescan (the A/B scripts); else a one-line error."""
+    bad = next((Path(t) for t in trees if not (Path(t) / "manholescan" / "__init__.py").is_file()), None)
+    if bad is not None:
+        print(f"{prog}: {bad} is not a src folder holding manholescan", file=sys.stderr)
+    return bad is None
+
+
+def tree_env(src: Path) -> dict[str, str]:
+    """The one-core environment with ``src`` first on the path (a subprocess running one source tree)."""
+    return {**_env("one"), "PYTHONPATH": str(src)}
+
+
+def ab_frames(data: Path, count: int) -> tuple[dict, Path]:
+    """The first ``count`` frame kinds simulated into ``data``: their description and the frames' npz file."""
+    return make_frames(data, KINDS[:count]), data / "frames.npz"
 
 
 def make_frames(data: Path, kinds: tuple[str, ...]) -> dict:
