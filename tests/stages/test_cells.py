@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 from scipy import ndimage
+from scipy.spatial import Delaunay
 
-from manholescan.segment.cells import hull_cell_count, hull_mask
+from manholescan.segment.cells import hull_cell_count, hull_mask, label_sizes, points_in_hull
 from manholescan.segment.grid import fill_holes
 
 
@@ -38,3 +39,34 @@ def test_hull_cell_count_of_collinear_and_tiny_masks():
     dot = np.zeros((4, 4), bool)
     dot[1, 1] = True
     assert hull_cell_count(dot) == 1
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_hull_mask_equals_the_triangulated_hull_of_every_cell(seed):
+    # from the rows' end cells and the hull's edge lines: the cells a triangulation of all cells holds
+    rng = np.random.default_rng(seed)
+    mask = ndimage.binary_dilation(rng.random((70, 60)) < 0.004, iterations=int(rng.integers(1, 6)))
+    ij = np.argwhere(mask)
+    ii, jj = np.meshgrid(np.arange(70), np.arange(60), indexing="ij")
+    every = np.c_[ii.ravel(), jj.ravel()]
+    expected = (Delaunay(ij).find_simplex(every) >= 0).reshape(70, 60) | mask
+    np.testing.assert_array_equal(hull_mask(mask), expected)
+    assert hull_cell_count(mask) == int(expected.sum())
+
+
+def test_points_in_hull_of_scattered_points_and_of_a_segment():
+    rng = np.random.default_rng(3)
+    outer, query = rng.normal(size=(25, 2)) * 0.3, rng.normal(size=(400, 2)) * 0.4
+    inside = points_in_hull(outer, query)
+    np.testing.assert_array_equal(inside, Delaunay(outer).find_simplex(query) >= 0)
+    assert 0 < inside.sum() < len(query)
+    assert points_in_hull(outer[:, :1] @ np.ones((1, 2)), query) is None  # on one line: nothing enclosed
+    corners = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    assert points_in_hull(corners, np.array([[0.5, 0.0], [1.0, 1.0], [0.5, 1e-6 + 1.0]])).tolist() == [True, True, False]
+
+
+def test_label_sizes_equal_scipys_sums():
+    labels, n = ndimage.label(np.random.default_rng(4).random((50, 40)) < 0.4)
+    sizes = label_sizes(labels, n)
+    np.testing.assert_array_equal(sizes, ndimage.sum_labels(np.ones_like(labels), labels, index=np.arange(1, n + 1)))
+    assert sizes.dtype == np.float64 and len(label_sizes(np.zeros((3, 3), int), 0)) == 0

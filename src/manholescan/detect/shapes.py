@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from .._stats import median
+
 
 @dataclass(frozen=True)
 class CircleModel:
@@ -36,7 +38,7 @@ class CircleModel:
         keep = np.ones(len(pts), dtype=bool)
         for _ in range(rounds):
             residual = np.abs(np.linalg.norm(pts - model[0], axis=1) - model[1])
-            limit = max(trim_sigma * 1.4826 * float(np.median(residual[keep])), floor_m)
+            limit = max(trim_sigma * 1.4826 * median(residual[keep]), floor_m)
             new_keep = residual <= limit
             if new_keep.sum() < 3 or np.array_equal(new_keep, keep):
                 break
@@ -184,7 +186,7 @@ class RectangleModel:
                 if np.abs(step).max() < 1e-7:
                     break
             distance = np.abs(frame(angle) - sides).min(axis=1)
-            limit = max(trim_sigma * 1.4826 * float(np.median(distance[keep])), floor_m)
+            limit = max(trim_sigma * 1.4826 * median(distance[keep]), floor_m)
             new_keep = distance <= limit
             if new_keep.sum() < 4 * min_per_side or np.array_equal(new_keep, keep):
                 break

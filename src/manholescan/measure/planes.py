@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._stats import median
+
 
 @dataclass(frozen=True)
 class LocalPlane:
@@ -51,8 +53,8 @@ def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, round
     columns = np.vstack([x * x, x * y, y * y, x, y, x * h, y * h, h])
     keep = np.ones(len(h), dtype=bool)
     if level_start and len(h) >= 3:
-        middle = float(np.median(h))
-        keep = np.abs(h - middle) <= max(2.5 * 1.4826 * float(np.median(np.abs(h - middle))), 0.002)
+        middle = median(h)
+        keep = np.abs(h - middle) <= max(2.5 * 1.4826 * median(np.abs(h - middle)), 0.002)
     fit = None  # the last round's (coef, sigma, normal matrix, weights, residuals) over its cells
     for _ in range(rounds + 1):
         if keep.sum() < 3:
@@ -69,9 +71,9 @@ def fit_height_plane(xy: np.ndarray, h: np.ndarray, weight: np.ndarray, *, round
             break
         residual = h - (coef[0] * x + coef[1] * y + coef[2])
         kept, w = residual[keep], weight[keep]
-        fit = (coef, float(np.sqrt(np.average(kept**2, weights=w))), normal, w, kept)
-        middle = float(np.median(kept))
-        spread = 1.4826 * float(np.median(np.abs(kept - middle)))  # robust_sigma(kept), its median reused
+        fit = (coef, float(np.sqrt((kept**2 * w).sum() / w.sum())), normal, w, kept)  # np.average's sums
+        middle = median(kept)
+        spread = 1.4826 * median(np.abs(kept - middle))  # robust_sigma(kept), its median reused
         keep = np.abs(residual - middle) <= max(2.5 * spread, 0.002)
     if fit is None:
         return None

@@ -16,7 +16,7 @@ from scipy import ndimage
 
 from .. import labels as L
 from .._checks import check_points
-from .._stats import robust_sigma
+from .._stats import median, robust_sigma
 from ..config import Config
 from ..detect.kerb import kerb_step
 from ..detect.rim import (PointHeights, edge_midpoints, occluded_rim, occluded_sectors, refine_circle_on_points,
@@ -27,7 +27,7 @@ from ..measure.height import top_level
 from ..measure.planes import LocalPlane, fit_height_plane, split_slope_spread
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
 from ..segment.cells import (EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, hull_share,
-                             seen_near, span_m)
+                             label_sizes, seen_near, span_m)
 from ..segment.grid import (HeightGrid, box_mean, cell_scatter, cell_std, deep_point_cells, fill_holes,
                             height_grid, local_noise, trough_cells, without_points)
 from ..segment.plane import Plane, require_road
@@ -176,8 +176,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     labels, n = ndimage.label(lid, EIGHT)
     if n == 0:
         return None
-    sizes = ndimage.sum_labels(np.ones_like(labels), labels, index=np.arange(1, n + 1))
-    lid = labels == 1 + int(np.argmax(sizes))
+    lid = labels == 1 + int(np.argmax(label_sizes(labels, n)))
     lid = fill_holes(lid)
     lid_ij = np.argwhere(lid)
     lid_xy = grid.centres(lid_ij)
@@ -208,7 +207,6 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
            "stop_share": cfg.robust_rim_stop_share, "noise_sigmas": cfg.robust_noise_sigmas, "inward_m": blur_m,
            "road_step": road_step}
     circle = CircleModel.from_estimate(edges) if len(edges) >= 10 else None
-    rect = RectangleModel.from_estimate(edges if len(edges) >= 10 else lid_xy) if len(lid_ij) >= 10 else None
     shape, outline_xy = "irregular", None
     if circle is not None:
         theta = np.linspace(0.0, 2 * np.pi, 72, endpoint=False)
@@ -237,7 +235,11 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
                 ring_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
             shape, outline_xy = "circle", ring_xy
             partial = bool(seen_frac.mean() < 0.95)
-    if shape == "irregular" and rect is not None:
+    # the minimum-area rectangle only where the circle is not the lid's outline
+    rect = None
+    if shape == "irregular" and len(lid_ij) >= 10:
+        rect = RectangleModel.from_estimate(edges if len(edges) >= 10 else lid_xy)
+    if rect is not None:
         long_side, short_side = rect.sides_m
         if (cfg.square_side_min_m <= short_side and long_side <= cfg.square_side_max_m
                 and long_side <= 1.15 * short_side and _rectangle_fill(grid, rect, lid) >= 0.9):
@@ -301,7 +303,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     # the floor as a tyre meets it: a trough one or two cells wide inside the region (the gap ring of a
     # lid not recognised, a crack in a pit's floor, a noise dip) is bridged by a grey closing over 3 x 3
     # cells; the top keeps the cell means (a lump's top is what a tyre hits)
-    level = np.where(valid & np.isfinite(local), local, float(np.median(local[tuple(region_ij.T)])))
+    level = np.where(valid & np.isfinite(local), local, median(local[tuple(region_ij.T)]))
     low_values = ndimage.grey_closing(level, size=(3, 3))[core] if core.any() else np.zeros(1)
     # the 2nd and 98th percentiles, not the extremes: the lowest of hundreds of cell means sits 1-2 mm
     # below the floor by noise and roughness alone; 2 % of the core is a few cells even on a small lump
@@ -324,7 +326,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     obj = FoundObject(
         index=np.zeros(0, dtype=np.int64), type="other", height_m=max(0.0, highest) + max(0.0, -lowest),
         highest_m=highest, lowest_m=lowest,
-        centre=np.r_[centre_xy, float(np.median(values)) + _reference_at(points, centre_xy)],
+        centre=np.r_[centre_xy, median(values) + _reference_at(points, centre_xy)],
         shape="irregular", noise_m=noise,
         # noise blobs of a far, noisy road stand a few of its sigmas high and are a few cells across; an
         # object as large as a lid is not noise, whatever the ratio
@@ -405,7 +407,7 @@ def _cover_from_gap_walls(grid: HeightGrid, height: np.ndarray, h: np.ndarray, n
     if not walls.any():
         return None
     labels, n = ndimage.label(ndimage.binary_closing(walls | big, EIGHT), EIGHT)
-    sizes = ndimage.sum_labels(np.ones_like(labels), labels, index=np.arange(1, n + 1))
+    sizes = label_sizes(labels, n)
     min_cells = cfg.robust_min_object_area_m2 / grid.cell_m**2
     for lab in [i + 1 for i in np.argsort(-sizes) if sizes[i] >= min_cells][:3]:
         comp = labels == lab
@@ -493,9 +495,9 @@ def _square_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray,
     for k in (0, 1):
         neg, pos = uv[(side == k) & (uv[:, k] < 0), k], uv[(side == k) & (uv[:, k] > 0), k]
         if len(neg) >= 5:
-            lo[k] = np.median(neg)
+            lo[k] = median(neg)
         if len(pos) >= 5:
-            hi[k] = np.median(pos)
+            hi[k] = median(pos)
     box = np.array([[hi[0], hi[1]], [hi[0], lo[1]], [lo[0], lo[1]], [lo[0], hi[1]]])
     corners = centre + box @ axes
     # the gap: the trough cells along those sides (the band of the vote was a block wide each way)
@@ -538,7 +540,7 @@ def _pieces_of_one_ring(grid: HeightGrid, height: np.ndarray, labels: np.ndarray
     """
     if len(order) < 2:
         return None
-    sizes = ndimage.sum_labels(np.ones_like(labels), labels, index=order)
+    sizes = label_sizes(labels, int(labels.max()))[np.asarray(order) - 1]
     if (sizes >= _min_lid_hull_cells(grid, cfg)).any():
         return None
     disk = _disk_inside_arc(grid, big, cfg)
@@ -673,7 +675,7 @@ def off_road_regions(grid: HeightGrid, height: np.ndarray, threshold: float,
     candidates = off_road & (neighbours >= 1)
     labels, n = ndimage.label(ndimage.binary_closing(candidates, EIGHT), EIGHT)
     min_cells = cfg.robust_min_object_area_m2 / grid.cell_m**2
-    sizes = ndimage.sum_labels(np.ones_like(labels), labels, index=np.arange(1, n + 1)) if n else np.zeros(0)
+    sizes = label_sizes(labels, n)
     order = [int(i) + 1 for i in np.argsort(-sizes) if sizes[i] >= min_cells][:6]
     return off_road, candidates, labels, order
 
@@ -747,8 +749,8 @@ def _grown_to_half_level(grid: HeightGrid, height: np.ndarray, comp: np.ndarray,
     """``comp`` and the cells connected to it within ``blur_cells`` beyond half its level over the road around it."""
     near = ndimage.binary_dilation(comp, disk(blur_cells))
     around = ndimage.binary_dilation(comp, disk(3 * blur_cells)) & ~near & grid.valid
-    base = float(np.median(height[around])) if around.sum() >= 20 else 0.0
-    level = float(np.median(height[comp])) - base
+    base = median(height[around]) if around.sum() >= 20 else 0.0
+    level = median(height[comp]) - base
     beyond = grid.valid & near & (np.sign(level) * (height - base) > 0.5 * abs(level))
     labels, _ = ndimage.label(beyond | comp, EIGHT)
     return np.isin(labels, np.unique(labels[comp]))
@@ -831,7 +833,7 @@ def band_noise(residual: np.ndarray, side_ratio: float) -> float:
     below, above = -residual[residual < 0], residual[residual > 0]
     if len(below) < 20 or len(above) < 20:
         return sigma
-    quiet, loud = sorted((1.4826 * float(np.median(below)), 1.4826 * float(np.median(above))))
+    quiet, loud = sorted((1.4826 * median(below), 1.4826 * median(above)))
     return min(sigma, quiet) if loud > side_ratio * quiet else sigma
 
 

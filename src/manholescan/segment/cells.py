@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import ConvexHull, Delaunay, QhullError
+from scipy.spatial import ConvexHull, QhullError
 
 from .grid import HeightGrid
 
@@ -30,6 +30,11 @@ def disk_cells(grid: HeightGrid, centre: np.ndarray, radius: float, *, inner: fl
     return ij[(r <= radius) & (r >= inner)]
 
 
+def label_sizes(labels: np.ndarray, count: int) -> np.ndarray:
+    """Cells of each label 1..``count`` of a labelled map (``ndimage.sum_labels`` of ones, as floats, at a third of its cost)."""
+    return np.bincount(labels.ravel(), minlength=count + 1)[1:].astype(np.float64)
+
+
 def bounding_window(mask: np.ndarray, pad: int) -> tuple[slice, slice]:
     """The index window of a mask's cells, ``pad`` cells wider on every side (clipped to the map)."""
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
@@ -48,15 +53,24 @@ def seen_near(valid: np.ndarray, ij: np.ndarray, radius_cells: int) -> np.ndarra
     return hit.any(axis=1)
 
 
+def _row_ends(ij: np.ndarray) -> np.ndarray:
+    """The first and last cell of each row of ``np.argwhere`` cells (rows ascending, columns within them):
+    the same convex hull as all of them, from a few points per row instead of every cell."""
+    starts = np.flatnonzero(np.r_[True, ij[1:, 0] != ij[:-1, 0]])
+    ends = np.r_[starts[1:] - 1, len(ij) - 1]
+    return ij[np.unique(np.r_[starts, ends])]
+
+
 def hull_cell_count(mask: np.ndarray) -> int:
     """Number of cells inside or on the convex hull of a mask's cells (Pick's theorem: A + B/2 + 1)."""
     ij = np.argwhere(mask)
     if len(ij) < 4:
         return len(ij)
+    count, ij = len(ij), _row_ends(ij)
     try:
         hull = ConvexHull(ij)
     except QhullError:  # collinear cells
-        return len(ij)
+        return count
     corners = ij[hull.vertices]
     step = np.abs(np.diff(np.vstack([corners, corners[:1]]), axis=0))
     boundary = int(np.gcd(step[:, 0], step[:, 1]).sum())
@@ -69,10 +83,13 @@ def points_in_hull(outer: np.ndarray, query: np.ndarray) -> np.ndarray | None:
     if len(outer) < 3:
         return None
     try:
-        tri = Delaunay(outer[ConvexHull(outer).vertices])
+        hull = ConvexHull(outer)
     except QhullError:
         return None
-    return tri.find_simplex(query) >= 0
+    # on the inner side of every edge's line (unit normals, outwards), within rounding: no triangulation
+    # to search (a Delaunay's point location took 0.3-60 ms on a pair of regions' cells)
+    tolerance = 1e-9 * max(1.0, float(np.ptp(outer, axis=0).max()))
+    return (np.asarray(query) @ hull.equations[:, :2].T + hull.equations[:, 2] <= tolerance).all(axis=1)
 
 
 def hull_share(outer: np.ndarray, inner: np.ndarray) -> float:
@@ -100,7 +117,7 @@ def hull_mask(mask: np.ndarray) -> np.ndarray:
     lo, hi = ij.min(axis=0), ij.max(axis=0) + 1
     ii, jj = np.meshgrid(np.arange(lo[0], hi[0]), np.arange(lo[1], hi[1]), indexing="ij")
     box = np.c_[ii.ravel(), jj.ravel()]
-    inside = points_in_hull(ij, box)
+    inside = points_in_hull(_row_ends(ij), box)
     out = mask.copy()
     if inside is not None:
         out[tuple(box[inside].T)] = True

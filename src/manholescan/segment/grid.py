@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from .._stats import median as median_of
 from .._stats import robust_sigma
 
 
@@ -137,7 +138,7 @@ def local_noise(std: np.ndarray, *, block: int = 4) -> np.ndarray:
     blocks = np.sort(padded.reshape(bx, block, by, block).transpose(0, 2, 1, 3).reshape(bx, by, -1), axis=2)
     finite = np.isfinite(blocks).sum(axis=2)
     median = np.take_along_axis(blocks, (finite // 2)[..., None], axis=2)[..., 0]
-    fallback = float(np.median(median[finite > 0])) if (finite > 0).any() else 0.0
+    fallback = median_of(median[finite > 0]) if (finite > 0).any() else 0.0
     median = np.where(finite > 0, median, fallback)
     return np.repeat(np.repeat(median, block, axis=0), block, axis=1)[:nx, :ny]
 
