@@ -402,6 +402,46 @@ def test_occluded_sectors_face_the_camera_on_a_sunk_lid_only():
     assert not raised.any()
 
 
+def test_shadowed_sectors_face_away_from_the_camera_on_a_raised_lid_only():
+    from manholescan.detect.rim import shadowed_sectors
+
+    camera = np.array([0.0, -1.0, 1.0])  # 1 m behind the lid's centre along -y, 1 m above the road
+
+    def flat(xy):
+        return np.zeros(len(xy))
+
+    raised = shadowed_sectors(camera, np.zeros(2), 0.3, lambda xy: np.full(len(xy), 0.05), flat, reach_m=0.01)
+    angle = -np.pi + (np.arange(72) + 0.5) * 2 * np.pi / 72
+    outward = np.c_[np.cos(angle), np.sin(angle)]
+    away = np.einsum("ij,ij->i", outward, camera[:2] - 0.3 * outward) < 0
+    assert raised.any() and np.all(away[raised])  # only where the rim faces away from the camera
+    # the shadow beyond the far rim: 5 cm lift x 1.3 m out / 0.95 m above the lid = 6.8 cm
+    assert raised[np.argmin(np.abs(angle - np.pi / 2))]
+    assert not shadowed_sectors(camera, np.zeros(2), 0.3, lambda xy: np.full(len(xy), 0.05), flat, reach_m=0.07).any()
+    sunk = shadowed_sectors(camera, np.zeros(2), 0.3, lambda xy: np.full(len(xy), -0.05), flat, reach_m=0.01)
+    assert not sunk.any()
+
+
+@pytest.mark.parametrize("seed", [5, 6])
+def test_raised_square_lid_keeps_its_side_where_its_far_sides_end_in_their_shadow(seed):
+    """A lid 7 cm up hides the road beyond its far sides: where its points end there is the rim (was +1.3 %)."""
+    from manholescan.io import Cloud
+    from manholescan.pipeline import inspect_cloud
+    from manholescan.simulate import Camera, simulate_points
+    from manholescan.simulate.catalogue import make_scene
+
+    camera = Camera(height_m=1.0, pitch_deg=65.0)
+    scene = make_scene("square_cover", np.random.default_rng(seed), camera=camera, offset_m=0.07, side_m=0.55,
+                       tilt_deg=0.0, undulation_amplitude_m=0.0)
+    points, _ = simulate_points(scene, rng=np.random.default_rng(8))
+    covers = [o for o in inspect_cloud(Cloud(points), CFG).report.objects if o.type == "manhole_cover"]
+    assert covers and covers[0].shape == "square", [(o.type, o.shape) for o in covers]
+    truth = scene.truth()
+    assert abs(covers[0].side_m - truth["side_m"]) / truth["side_m"] < 0.005
+    centre = np.array([truth["cover_cx_m"], truth["cover_cy_m"], truth["cover_cz_m"]])
+    assert np.linalg.norm(np.array(covers[0].centre_m) - centre) < 0.005
+
+
 def test_a_crack_in_a_pits_floor_is_bridged():
     """A 1 cm wide, 5 cm deep crack across a 2 cm deep pit is not the pit's depth: a tyre bridges it."""
     x, y, z = road(noise=0.001, seed=7)

@@ -73,7 +73,7 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
                             stop_share: float = 0.25, bin_m: float = 0.002, sectors: int = 72,
                             inner_bins: int = 5, skip: np.ndarray | None = None,
                             noise_sigmas: float = 3.0, inward_m: float = 0.0,
-                            road_step=None) -> CircleModel:
+                            road_step=None, shadowed: np.ndarray | None = None) -> CircleModel:
     """Sub-cell rim: per angular sector, how far the lid's top surface reaches; a circle through those edges.
 
     ``lid_height(xy)`` is the lid plane in the points' height frame. In each sector, of the points within
@@ -97,8 +97,9 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     and keeps their number, so this extent is not pushed outwards as the farthest lid point is (sectors
     without that density use it).
     Sectors with too few points, and those ``skip`` marks (``sectors`` booleans: where the road's edge
-    hides the lid's rim from the camera), keep no edge; fewer than a third of the sectors with an edge
-    returns the input circle. ``inward_m`` widens the band inwards (a circle found on a smoothed map,
+    hides the lid's rim from the camera), keep no edge; those ``shadowed`` marks (a raised lid's far rim,
+    ``shadowed_rim``) end where their lid points do, with nothing seen beyond. Fewer than a third of the
+    sectors with an edge returns the input circle. ``inward_m`` widens the band inwards (a circle found on a smoothed map,
     where a sunk lid's gap and frame blur into its outline, may lie that much outside the rim).
     """
     cells = disk_cells(grid, circle.centre, circle.radius_m + band_m + grid.cell_m,
@@ -117,7 +118,8 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     sector = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
     rows, edge_r = _lid_extents(r, sector, lid, deviation <= top_m, sectors,
                                 circle.radius_m - band_m - inward_m, circle.radius_m + band_m, bin_m=bin_m,
-                                stop_share=stop_share, inner_bins=inner_bins, skip=skip, wedge=True)
+                                stop_share=stop_share, inner_bins=inner_bins, skip=skip, wedge=True,
+                                shadowed=shadowed)
     angle = -np.pi + (rows + 0.5) * 2 * np.pi / sectors
     edges = circle.centre + edge_r[:, None] * np.c_[np.cos(angle), np.sin(angle)]
     if len(edges) < sectors // 3:
@@ -176,7 +178,7 @@ def refine_rectangle_on_points(points: PointHeights, grid: HeightGrid, lid_heigh
                                band_m: float = 0.02, tolerance_m: float = 0.01, top_m: float = 0.003,
                                stop_share: float = 0.25, bin_m: float = 0.002, inner_bins: int = 5,
                                skip_at=None, noise_sigmas: float = 3.0, inward_m: float = 0.0,
-                               road_step=None) -> RectangleModel:
+                               road_step=None, shadowed_at=None) -> RectangleModel:
     """Sub-cell outline of a square lid: how far its top surface reaches across each strip of its sides.
 
     ``refine_circle_on_points`` with strips of the sides for sectors: in each strip (2.5 cm along a
@@ -184,7 +186,8 @@ def refine_rectangle_on_points(points: PointHeights, grid: HeightGrid, lid_heigh
     ``bin_m`` bins, end the lid at the first bin where a quarter of them are off it, and the side lies
     where the count of points on the lid's top surface puts it (E = a + (b - a) n / n_inner across a
     strip of constant width). ``skip_at(rim_xy, outward)`` marks the strips whose rim the camera does not
-    see (the road's edge over a sunk lid). The rectangle is then refit to those edges
+    see (the road's edge over a sunk lid), ``shadowed_at(rim_xy, outward)`` those a raised lid's shadow
+    follows (``shadowed_rim``). The rectangle is then refit to those edges
     (``RectangleModel.refit``); fewer than a third of the strips with an edge, or a side that moves by
     more than the band, returns ``rect``.
     """
@@ -218,10 +221,12 @@ def refine_rectangle_on_points(points: PointHeights, grid: HeightGrid, lid_heigh
     lid, deviation = _lid_points(points, near, near_xy, lid_height, beyond < -inward_m - 0.008,
                                  tolerance_m=tolerance_m, top_m=top_m, noise_sigmas=noise_sigmas,
                                  road_step=road_step)
-    skip = None if skip_at is None else skip_at(strips.rim(), strips.normal[strips.side])
+    rim_xy, outward = strips.rim(), strips.normal[strips.side]
+    skip = None if skip_at is None else skip_at(rim_xy, outward)
+    shadowed = None if shadowed_at is None else shadowed_at(rim_xy, outward)
     kept, edge = _lid_extents(beyond, strip, lid, deviation <= top_m, total,
                               -band_m - inward_m, band_m, bin_m=bin_m, stop_share=stop_share,
-                              inner_bins=inner_bins, skip=skip, wedge=False)
+                              inner_bins=inner_bins, skip=skip, wedge=False, shadowed=shadowed)
     if len(kept) < total // 3:
         return rect
     side = strips.side[kept]
@@ -266,11 +271,14 @@ def _lid_points(points: PointHeights, near: np.ndarray, near_xy: np.ndarray, lid
 
 def _lid_extents(r: np.ndarray, sector: np.ndarray, lid: np.ndarray, on_top_point: np.ndarray, sectors: int,
                  lo_m: float, hi_m: float, *, bin_m: float, stop_share: float, inner_bins: int,
-                 skip: np.ndarray | None, wedge: bool) -> tuple[np.ndarray, np.ndarray]:
+                 skip: np.ndarray | None, wedge: bool, shadowed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Per sector (or strip), where the lid ends along ``r`` (outwards, binned from ``lo_m`` to ``hi_m``).
 
     Returns the sectors with an edge and the edge's ``r`` (see ``refine_circle_on_points``); ``wedge``:
-    the sector widens outwards (a circle's), else a strip of constant width (a side's).
+    the sector widens outwards (a circle's), else a strip of constant width (a side's). ``shadowed``
+    (booleans per sector): the camera's rays over the rim meet nothing within the band beyond it (a raised
+    lid's far side), so where the lid's points end with next to none beyond them is the rim, with no
+    off-lid points to stop at.
     """
     bins = np.arange(lo_m, hi_m + bin_m, bin_m)
     nb = len(bins)
@@ -293,25 +301,33 @@ def _lid_extents(r: np.ndarray, sector: np.ndarray, lid: np.ndarray, on_top_poin
     last = np.where(with_lid.any(axis=1), nb - 1 - with_lid[:, ::-1].argmax(axis=1),
                     nb - 1 - usable[:, ::-1].argmax(axis=1))
     counts_on = on_lid.sum(axis=1)
-    keep = has & (first <= 2) & (counts_on >= 5) & (total.sum(axis=1) - counts_on >= 5)
+    a, b = bins[0], bins[inner_bins]
+    n_inner = on_top[:, :inner_bins].sum(axis=1)
+    dense = (n_inner >= 5) & good[:, :inner_bins].all(axis=1)
+    # in the shadow the lid ends where its points do: three bins or more before the band's end, beyond them
+    # under a quarter of the lid's density (a stray pixel mixing the lid's depth and the shadowed road's);
+    # only where the lid is dense enough for the count (a farthest point there is a noise sigma out)
+    in_shadow = np.zeros(sectors, dtype=bool)
+    if shadowed is not None:
+        lid_density = total[:, :inner_bins].sum(axis=1) / inner_bins
+        beyond = (total * (column[None, :] > last[:, None])).sum(axis=1) / np.maximum(nb - 1 - last, 1)
+        in_shadow = shadowed & dense & (last <= nb - 4) & (beyond <= 0.25 * lid_density)
+    keep = has & (first <= 2) & (counts_on >= 5) & ((total.sum(axis=1) - counts_on >= 5) | in_shadow)
     if skip is not None:
         keep &= ~skip
-    keep &= stop < nb  # no end seen: the frame beyond may lie at the lid's level (a near-flush lid)
+    keep &= (stop < nb) | in_shadow  # no end seen: the frame beyond may lie at the lid's level (a near-flush lid)
     # a stop the next populated bin does not confirm (back on the lid): noise on a frame at the lid's level
     after = good & (column[None, :] > stop[:, None])
     nxt = np.where(after.any(axis=1), after.argmax(axis=1), nb)
-    confirmed = (nxt >= nb) | bad[np.arange(sectors), np.minimum(nxt, nb - 1)]
+    confirmed = (nxt >= nb) | bad[np.arange(sectors), np.minimum(nxt, nb - 1)] | in_shadow
     if (keep & confirmed).sum() >= sectors // 3:
         keep &= confirmed
     rows = np.flatnonzero(keep)
     # the extent of the lid's top surface from its point count
-    a, b = bins[0], bins[inner_bins]
-    n_inner = on_top[:, :inner_bins].sum(axis=1)
     # up to and with the stop bin, where the rim's bin holds the gap's first points; up to the last lid bin
     # where a hidden stretch of gap lies between (the stop bin is then the frame's wall, not the rim)
     upto = np.where(stop == last + 1, np.minimum(stop, nb - 1), last)
     n_edge = (on_top * (column[None, :] <= upto[:, None])).sum(axis=1)
-    dense = (n_inner >= 5) & good[:, :inner_bins].all(axis=1)
     share = n_edge[rows] / np.maximum(n_inner[rows], 1)
     edge_r = np.sqrt(a * a + (b * b - a * a) * share) if wedge else a + (b - a) * share
     sparse = ~dense[rows]
@@ -332,9 +348,38 @@ def occluded_sectors(camera: np.ndarray, centre: np.ndarray, radius_m: float, de
     sunk lid descends H/D (camera height over the road H, horizontal distance D) and meets the lid a
     further depth D / H inwards: over ``limit_m`` of the lid is not seen, and its visible edge is not the rim.
     """
+    rim, outward = _sector_rim(centre, radius_m, sectors)
+    return occluded_rim(camera, rim, outward, depth_at, road_at, limit_m=limit_m)
+
+
+def shadowed_sectors(camera: np.ndarray, centre: np.ndarray, radius_m: float, lift_at, road_at, *,
+                     reach_m: float, sectors: int = 72) -> np.ndarray:
+    """Sectors of a raised lid's rim (numbered as ``refine_circle_on_points`` does) that its shadow follows (``shadowed_rim``)."""
+    rim, outward = _sector_rim(centre, radius_m, sectors)
+    return shadowed_rim(camera, rim, outward, lift_at, road_at, reach_m=reach_m)
+
+
+def _sector_rim(centre: np.ndarray, radius_m: float, sectors: int) -> tuple[np.ndarray, np.ndarray]:
+    """The middle of each sector's rim on the circle (K, 2) and its outward normal (K, 2)."""
     angle = -np.pi + (np.arange(sectors) + 0.5) * 2 * np.pi / sectors
     outward = np.c_[np.cos(angle), np.sin(angle)]
-    return occluded_rim(camera, centre + radius_m * outward, outward, depth_at, road_at, limit_m=limit_m)
+    return centre + radius_m * outward, outward
+
+
+def shadowed_rim(camera: np.ndarray, rim: np.ndarray, outward: np.ndarray, lift_at, road_at, *,
+                 reach_m: float) -> np.ndarray:
+    """Which rim points (K, 2), of outward normals ``outward``, a raised lid's shadow follows for ``reach_m`` or more.
+
+    ``lift_at(xy)`` is how far the lid's top lies above the road at rim points xy, ``road_at(xy)`` the road's
+    height there in the camera's height frame. A ray over the rim on the side away from the camera, a height
+    A above the lid's top and D out from it, falls the lift L by L D / A beyond the rim: over the band there is
+    nothing to see but the lid (``occluded_rim`` is the same geometry over a sunk lid's near rim).
+    """
+    towards = camera[:2] - rim
+    lift = np.maximum(lift_at(rim), 0.0)
+    above = np.maximum(camera[2] - road_at(rim) - lift, 1e-6)
+    away = np.maximum(-np.einsum("ij,ij->i", outward, towards), 0.0)
+    return lift * away / above >= reach_m
 
 
 def occluded_rim(camera: np.ndarray, rim: np.ndarray, outward: np.ndarray, depth_at, road_at, *,
