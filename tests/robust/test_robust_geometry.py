@@ -126,6 +126,23 @@ def test_one_cover_seen_from_two_mounts_gives_heights_within_2_mm(kind, offset_m
     assert abs(heights[0] - scene_a.truth()["true_height_cm"] / 100) < 0.002
 
 
+def test_a_lid_whose_road_ring_the_view_cuts_reports_that_in_its_uncertainty():
+    """A low mount sees a square's road ring on 290 degrees only: on a 4 mm undulating road its height reads
+    2.9 mm low (the ring's tilt from the part seen), which the uncertainty must cover (it was 0.6 mm)."""
+    from manholescan.simulate import Camera, simulate_points
+    from manholescan.simulate.catalogue import make_scene
+
+    low = Camera(height_m=0.9, pitch_deg=65.0, roll_deg=1.0)
+    scene = make_scene("square_cover", np.random.default_rng(5), camera=low, offset_m=0.02, side_m=0.62,
+                       undulation_amplitude_m=0.004)
+    result = run_robust(simulate_points(scene, rng=np.random.default_rng(1))[0], CFG)
+    cover = next(o for o in result.objects if o.type == "manhole_cover")
+    assert not cover.partial  # the lid itself is in view
+    error = abs(cover.height_m - scene.truth()["true_height_cm"] / 100)
+    assert error > 0.002  # the case this is about
+    assert error <= cover.uncertainty_m < 2 * error
+
+
 @pytest.mark.parametrize("offset_m", [-0.02, -0.003, 0.015])
 def test_noisy_rim_gives_diameter_within_1_percent_and_centre_within_1_cm(offset_m):
     """Depth noise pushes lid points outwards along slanted rays; the rim must not grow with it."""

@@ -284,9 +284,10 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         se = np.sqrt(shared * (lid_plane.sigma_m**2 / max(lid_plane.cells, 1)
                                + road.sigma_m**2 / max(road.cells, 1)))
         uncertainty = float(2.0 * se + 0.5 * road.sigma_m)
-        if partial and road.cells > 1 and len(ring_ij) >= 40:
-            # the road ring seen on one side: its tilt rests on the part seen, and is carried across the rest
-            ring_cells = grid.centres(ring_ij)
+        ring_cells = grid.centres(ring_ij)
+        if (partial or rim_coverage_deg(ring_cells, centre) < 360.0) and road.cells > 1 and len(ring_ij) >= 40:
+            # the lid or its road ring cut by the view, the ring seen on one side: its tilt rests on the part
+            # seen, and is carried across the rest
             lever = float(np.max(np.linalg.norm(outline_xy - ring_cells.mean(axis=0), axis=1)))
             spread = split_slope_spread(ring_cells, height[tuple(ring_ij.T)], centre=centre)
             uncertainty = float(np.hypot(uncertainty, spread * lever))
