@@ -62,7 +62,8 @@ def test_points_in_hull_of_scattered_points_and_of_a_segment():
     assert 0 < inside.sum() < len(query)
     assert points_in_hull(outer[:, :1] @ np.ones((1, 2)), query) is None  # on one line: nothing enclosed
     corners = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    assert points_in_hull(corners, np.array([[0.5, 0.0], [1.0, 1.0], [0.5, 1e-6 + 1.0]])).tolist() == [True, True, False]
+    on_edge_corner_and_beyond = np.array([[0.5, 0.0], [1.0, 1.0], [0.5, 1.0 + 1e-6]])
+    assert points_in_hull(corners, on_edge_corner_and_beyond).tolist() == [True, True, False]
 
 
 def test_label_sizes_equal_scipys_sums():

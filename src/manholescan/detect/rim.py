@@ -99,8 +99,9 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     Sectors with too few points, and those ``skip`` marks (``sectors`` booleans: where the road's edge
     hides the lid's rim from the camera), keep no edge; those ``shadowed`` marks (a raised lid's far rim,
     ``shadowed_rim``) end where their lid points do, with nothing seen beyond. Fewer than a third of the
-    sectors with an edge returns the input circle. ``inward_m`` widens the band inwards (a circle found on a smoothed map,
-    where a sunk lid's gap and frame blur into its outline, may lie that much outside the rim).
+    sectors with an edge returns the input circle. ``inward_m`` widens the band inwards (a circle found
+    on a smoothed map, where a sunk lid's gap and frame blur into its outline, may lie that much outside
+    the rim).
     """
     cells = disk_cells(grid, circle.centre, circle.radius_m + band_m + grid.cell_m,
                         inner=circle.radius_m - band_m - inward_m - grid.cell_m)
@@ -271,7 +272,8 @@ def _lid_points(points: PointHeights, near: np.ndarray, near_xy: np.ndarray, lid
 
 def _lid_extents(r: np.ndarray, sector: np.ndarray, lid: np.ndarray, on_top_point: np.ndarray, sectors: int,
                  lo_m: float, hi_m: float, *, bin_m: float, stop_share: float, inner_bins: int,
-                 skip: np.ndarray | None, wedge: bool, shadowed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                 skip: np.ndarray | None, wedge: bool,
+                 shadowed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Per sector (or strip), where the lid ends along ``r`` (outwards, binned from ``lo_m`` to ``hi_m``).
 
     Returns the sectors with an edge and the edge's ``r`` (see ``refine_circle_on_points``); ``wedge``:
@@ -354,7 +356,8 @@ def occluded_sectors(camera: np.ndarray, centre: np.ndarray, radius_m: float, de
 
 def shadowed_sectors(camera: np.ndarray, centre: np.ndarray, radius_m: float, lift_at, road_at, *,
                      reach_m: float, sectors: int = 72) -> np.ndarray:
-    """Sectors of a raised lid's rim (numbered as ``refine_circle_on_points`` does) that its shadow follows (``shadowed_rim``)."""
+    """Sectors of a raised lid's rim (numbered as ``refine_circle_on_points`` does) that its shadow follows
+    (``shadowed_rim``)."""
     rim, outward = _sector_rim(centre, radius_m, sectors)
     return shadowed_rim(camera, rim, outward, lift_at, road_at, reach_m=reach_m)
 

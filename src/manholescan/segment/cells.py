@@ -31,7 +31,8 @@ def disk_cells(grid: HeightGrid, centre: np.ndarray, radius: float, *, inner: fl
 
 
 def label_sizes(labels: np.ndarray, count: int) -> np.ndarray:
-    """Cells of each label 1..``count`` of a labelled map (``ndimage.sum_labels`` of ones, as floats, at a third of its cost)."""
+    """Cells of each label 1..``count`` of a labelled map: ``ndimage.sum_labels`` of ones, as floats, at a third
+    of its cost."""
     return np.bincount(labels.ravel(), minlength=count + 1)[1:].astype(np.float64)
 
 
