@@ -1,7 +1,5 @@
 """benchmarks/robustness.py: perturbed scans against the same scans unperturbed (a short run; no figure asserted)."""
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,10 +8,9 @@ ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "benchmarks" / "robustness.py"
 
 
-def test_robustness_runs_and_writes_its_table(tmp_path):
+def test_robustness_runs_and_writes_its_table(tmp_path, run_benchmark):
     out = tmp_path / "ROBUSTNESS.md"
-    proc = subprocess.run([sys.executable, str(SCRIPT), "--n", "2", "--output", str(out)],
-                          capture_output=True, text=True, timeout=300, check=False)
+    proc = run_benchmark("robustness.py", "--n", "2", "--output", str(out))
     assert proc.returncode == 0, proc.stderr[-3000:]
     text = out.read_text(encoding="utf-8")
     assert "| scan | scenes | same type | same status |" in text
@@ -22,9 +19,8 @@ def test_robustness_runs_and_writes_its_table(tmp_path):
     assert text.strip() == proc.stdout.strip()
 
 
-def test_bad_scene_count_is_a_one_line_error(tmp_path):
-    proc = subprocess.run([sys.executable, str(SCRIPT), "--n", "0", "--output", str(tmp_path / "x.md")],
-                          capture_output=True, text=True, timeout=60, check=False)
+def test_bad_scene_count_is_a_one_line_error(tmp_path, run_benchmark):
+    proc = run_benchmark("robustness.py", "--n", "0", "--output", str(tmp_path / "x.md"), timeout=60)
     assert proc.returncode == 2 and proc.stderr.strip() == "robustness: --n must be at least 1"
 
 
