@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from .._stats import robust_sigma
+from .._stats import median, robust_sigma
 from ..segment.cells import bounding_window
 from .planes import fit_height_plane
 
@@ -46,5 +46,5 @@ def top_level(level: np.ndarray, core: np.ndarray, top_quantile_m: float, sigmas
         return top_quantile_m
     ij = np.argwhere(top).astype(np.float64)
     plane = fit_height_plane(ij, values, np.ones(len(values))) if len(values) >= 6 else None
-    highest = float(np.median(values)) if plane is None else float(plane.at(ij).max())
+    highest = median(values) if plane is None else float(plane.at(ij).max())
     return min(highest, top_quantile_m)

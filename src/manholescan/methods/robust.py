@@ -146,7 +146,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     # cell once, not weighted by its points: a count-weighted plane leans towards where the camera is
     road = None
     ring_xy = grid.centres(ring_ij)
-    if len(ring_ij) >= 20 and rim_coverage_deg(ring_xy, centre) >= cfg.robust_min_ring_coverage_deg:
+    ring_coverage = rim_coverage_deg(ring_xy, centre)
+    if len(ring_ij) >= 20 and ring_coverage >= cfg.robust_min_ring_coverage_deg:
         road = fit_height_plane(ring_xy, height[tuple(ring_ij.T)], np.ones(len(ring_ij)), centre=centre)
     reach_m = float(np.sqrt(filled.sum() / np.pi)) * cell
     if road is None or road.slope_error * reach_m > cfg.robust_lid_tolerance_m:
@@ -211,8 +212,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     shape, outline_xy = "irregular", None
     if circle is not None:
         theta = np.linspace(0.0, 2 * np.pi, 72, endpoint=False)
-        ring_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
-        seen_frac = seen_near(whole.valid, whole.cells_of(ring_xy), 2)
+        circle_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
+        seen_frac = seen_near(whole.valid, whole.cells_of(circle_xy), 2)
         # fill: the seen cells of the disk that lie on the lid's plane (where a tilted lid meets the
         # road level they are road-like too, and rightly count); spill: lid cells outside the disk
         in_disk = np.linalg.norm(lid_xy - circle.centre, axis=1) <= circle.radius_m + cell
@@ -236,8 +237,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
                                                 road_level, reach_m=shadow_m)
                 circle = refine_circle_on_points(points, whole, lid_level, circle, skip=skip, shadowed=shadowed,
                                                  **rim)
-                ring_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
-            shape, outline_xy = "circle", ring_xy
+                circle_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
+            shape, outline_xy = "circle", circle_xy
             partial = bool(seen_frac.mean() < 0.95)
     # the minimum-area rectangle only where the circle is not the lid's outline
     rect = None
@@ -284,12 +285,11 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         se = np.sqrt(shared * (lid_plane.sigma_m**2 / max(lid_plane.cells, 1)
                                + road.sigma_m**2 / max(road.cells, 1)))
         uncertainty = float(2.0 * se + 0.5 * road.sigma_m)
-        ring_cells = grid.centres(ring_ij)
-        if (partial or rim_coverage_deg(ring_cells, centre) < 360.0) and road.cells > 1 and len(ring_ij) >= 40:
+        if (partial or ring_coverage < 360.0) and road.cells > 1 and len(ring_ij) >= 40:
             # the lid or its road ring cut by the view, the ring seen on one side: its tilt rests on the part
             # seen, and is carried across the rest
-            lever = float(np.max(np.linalg.norm(outline_xy - ring_cells.mean(axis=0), axis=1)))
-            spread = split_slope_spread(ring_cells, height[tuple(ring_ij.T)], centre=centre)
+            lever = float(np.max(np.linalg.norm(outline_xy - ring_xy.mean(axis=0), axis=1)))
+            spread = split_slope_spread(ring_xy, height[tuple(ring_ij.T)], centre=centre)
             uncertainty = float(np.hypot(uncertainty, spread * lever))
         obj = FoundObject(
             index=np.zeros(0, dtype=np.int64), type=kind, height_m=max(0.0, highest) + max(0.0, -lowest),
