@@ -47,8 +47,9 @@ def test_one_region_as_large_as_a_quarter_lid_keeps_the_measurement_of_each():
     assert robust._pieces_of_one_ring(grid, None, labels, [1, 2], labels > 0, Config(), None) is None
 
 
-def test_searches_for_a_cover_only_skip_the_heights_of_other_objects(monkeypatch):
-    """Debris of bench_frame.py: its pieces' pairs are measured as covers only (None), and the report is unchanged."""
+def test_debris_lumps_are_measured_once_each_and_their_pairs_not_as_a_lid(monkeypatch):
+    """Debris of bench_frame.py: three raised lumps with road between them. Each is measured once; no pair is
+    measured as one lid (``raised_apart``)."""
     _, _, points, _ = simulate_scene(8, 2024, kind="debris", camera=Camera())
     seen = []
     measure = robust._measure_region
@@ -61,9 +62,16 @@ def test_searches_for_a_cover_only_skip_the_heights_of_other_objects(monkeypatch
     monkeypatch.setattr(robust, "_measure_region", recorded)
     result = robust.run_robust(points, Config())
     assert result.anomaly_type == "other" and result.status == "abnormal"
+    assert seen == [(False, "other")] * 3
+
+    # pairs tried after all: measured as covers only, none is one, and the report is the same
+    seen.clear()
+    monkeypatch.setattr(robust, "raised_apart", lambda *args: False)
+    tried = robust.run_robust(points, Config())
     cover_only = [kind for only, kind in seen if only]
-    assert cover_only and all(kind in (None, "manhole_cover") for kind in cover_only)
-    assert any(kind == "other" for only, kind in seen if not only)  # the main pass measures each object in full
+    assert len(cover_only) == 3 and all(kind is None for kind in cover_only)
+    assert [(o.type, o.height_m, len(o.index)) for o in tried.objects] == [
+        (o.type, o.height_m, len(o.index)) for o in result.objects]
 
     # measured in full everywhere, the searches find no more and the decision is the same
     monkeypatch.setattr(robust, "_measure_region",
@@ -71,6 +79,63 @@ def test_searches_for_a_cover_only_skip_the_heights_of_other_objects(monkeypatch
     full = robust.run_robust(points, Config())
     assert (full.status, full.anomaly_type, full.height_m) == (result.status, result.anomaly_type, result.height_m)
     assert [(o.type, len(o.index)) for o in full.objects] == [(o.type, len(o.index)) for o in result.objects]
+
+
+def _blob(mask_shape, centre, radius):
+    i, j = np.indices(mask_shape)
+    return np.hypot(i - centre[0], j - centre[1]) <= radius
+
+
+def test_raised_apart_only_for_two_raised_regions_with_seen_road_between():
+    shape = (60, 60)
+    a, b = _blob(shape, (30, 15), 5), _blob(shape, (30, 45), 5)
+    height = np.where(a | b, 0.03, 0.0)
+    valid = np.ones(shape, dtype=bool)
+    hull = np.zeros(shape, dtype=bool)
+    hull[25:36, 10:51] = True
+    assert robust.raised_apart(height, valid, a, b, hull, 0.014)
+    # one side sunk (a lid tilted through road level): may be one lid
+    assert not robust.raised_apart(np.where(b, -0.03, height), valid, a, b, hull, 0.014)
+    # both under the level (a lid just over the threshold, split by its noise): may be one lid
+    assert not robust.raised_apart(height * 0.4, valid, a, b, hull, 0.014)
+    # unseen cells from one to the other: a lid's cells there could have joined them
+    unseen = valid.copy()
+    unseen[29:32, 15:46] = False
+    assert not robust.raised_apart(height, unseen & ~(a | b) | a | b, a, b, hull, 0.014)
+    # an unseen band with seen road on either side of it: the road there is on no raised lid
+    unseen = valid.copy()
+    unseen[:, 28:32] = False
+    assert robust.raised_apart(height, unseen, a, b, hull, 0.014)
+
+
+def test_a_lid_tilted_through_road_level_is_one_cover():
+    """Tilted about a line through its centre at road level: a raised and a sunk half, each of which measures
+    as the whole lid (its outline regrown); reported once (it was twice)."""
+    g = np.arange(-0.7, 0.7, 0.004)
+    x, y = (v.ravel() for v in np.meshgrid(g, g))
+    z = np.random.default_rng(0).normal(0, 0.0005, x.size)
+    tilt, radius = 4.0, 0.32
+    inside = np.hypot(x - 0.05, y + 0.03) <= radius
+    z[inside] += np.tan(np.radians(tilt)) * (x[inside] - 0.05)
+    result = robust.run_robust(np.c_[x, y, z], Config(), z_up=True)
+    covers = [o for o in result.objects if o.type == "manhole_cover"]
+    assert len(covers) == 1, [(o.type, o.height_m) for o in result.objects]
+    assert abs(covers[0].tilt_deg - tilt) < 0.2
+    assert abs(covers[0].height_m - 2 * np.tan(np.radians(tilt)) * radius) < 0.002
+
+
+def test_one_cover_per_lid_keeps_the_cover_on_the_most_cells_and_every_other_object():
+    def region(mask, kind):
+        obj = type("O", (), {"type": kind})()
+        return robust.Region(mask, obj, mask)
+
+    shape = (40, 40)
+    small, large = _blob(shape, (20, 20), 6), _blob(shape, (20, 21), 10)
+    apart, lump = _blob(shape, (5, 5), 3), _blob(shape, (20, 20), 2)
+    regions = [region(small, "manhole_cover"), region(lump, "other"), region(large, "manhole_cover"),
+               region(apart, "manhole_cover")]
+    kept = robust.one_cover_per_lid(regions)
+    assert [r.cells is m for r, m in zip(kept, (lump, large, apart), strict=True)] == [True] * 3
 
 
 def test_a_speed_bump_across_the_view_is_not_measured_again_as_a_lid_under_the_noise(monkeypatch):

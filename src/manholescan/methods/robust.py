@@ -560,19 +560,40 @@ def _pieces_of_one_ring(grid: HeightGrid, height: np.ndarray, labels: np.ndarray
     return cover, {lab for lab in order if (labels[cover.cells] == lab).any()}, big
 
 
-def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region], big: np.ndarray,
+def raised_apart(height: np.ndarray, valid: np.ndarray, a: np.ndarray, b: np.ndarray, hull: np.ndarray,
+                 level_m: float) -> bool:
+    """Two regions ``a``, ``b`` that no lid's plane joins: both stand ``level_m`` or more over the road (their
+    medians) and only seen cells lie between them in their ``hull``.
+
+    A plane at that level on both is at least at it everywhere between them (it is linear along every
+    segment), so a lid's seen cells there would be off the road too and the two would be one region; only
+    an unseen band could part them. A gap, the other way one lid shows as pieces, lies below the road.
+    """
+    seen_a, seen_b = height[a & valid], height[b & valid]
+    if not (seen_a.size and seen_b.size) or min(median(seen_a), median(seen_b)) < level_m:
+        return False
+    win = bounding_window(hull, 1)
+    labels, _ = ndimage.label((a | b | (hull & ~valid))[win], EIGHT)
+    return not np.intersect1d(labels[a[win]], labels[b[win]]).size
+
+
+def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region], big: np.ndarray, threshold: float,
                       cfg: Config, points: PointHeights | None = None, tried: np.ndarray | None = None) -> list[Region]:
     """Join two non-cover regions into one lid when together they measure as a cover.
 
     A lid tilted about a line near road level shows as two regions (its raised and its sunk side) with a
     band at road height between them; the convex hull of the pair is the whole lid. ``tried``: a union of
     pieces already measured as their disk without a cover (``_pieces_of_one_ring``), not measured again.
+    Two raised regions apart (``raised_apart``: beyond the ``threshold`` by a lid's tolerance) are not tried:
+    on a frame of debris lumps each pair cost a measurement (3 ms) and never was a lid.
     """
     reach = 2.0 * cfg.cover_radius_max_m
     # a pair whose hull is under a quarter of the smallest lid cannot hold one (the halves of a tilted
     # lid span all of it); pieces of a gap ring are joined first, as their disk
     min_cells = _min_lid_hull_cells(grid, cfg)
-    others = [r for r in regions if r.obj.type != "manhole_cover"]
+    # a region on a lid found already is part of it
+    covers = [r.cells for r in regions if r.obj.type == "manhole_cover"]
+    others = [r for r in regions if r.obj.type != "manhole_cover" and not any((r.cells & c).any() for c in covers)]
     # pieces of one gap ring (a near-flush lid whose gap is seen only in places): their cells together
     # run around a cover-sized circle; measured as the disk inside them (tried first: one measurement)
     pieces = [r for r in others if r.comp is not None]
@@ -591,10 +612,27 @@ def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region
             if hull_cell_count(a.cells | b.cells) < min_cells:
                 continue
             pair = hull_mask(a.cells | b.cells)
+            if (a.comp is not None and b.comp is not None
+                    and raised_apart(height, grid.valid, a.comp, b.comp, pair, threshold + cfg.robust_lid_tolerance_m)):
+                continue
             merged = _measure_region(grid, height, pair, big & ~pair, cfg, points, cover_only=True)
             if merged is not None and merged.obj.type == "manhole_cover":
                 return [r for r in regions if r is not a and r is not b] + [merged]
     return regions
+
+
+def one_cover_per_lid(regions: list[Region]) -> list[Region]:
+    """``regions`` with one cover per lid: of covers that share cells, the one measured on the most cells.
+
+    Two regions of one lid can each measure as its cover (a piece of its ring measured alone, then the
+    pair it was joined into): reported once, as the cover the decision takes (the most points).
+    """
+    covers = sorted((r for r in regions if r.obj.type == "manhole_cover"), key=lambda r: -int(r.cells.sum()))
+    kept: list[Region] = []
+    for cover in covers:
+        if not any((cover.cells & k.cells).any() for k in kept):
+            kept.append(cover)
+    return [r for r in regions if r.obj.type != "manhole_cover" or any(r is k for k in kept)]
 
 
 def border_shares(xy: np.ndarray, members: list[np.ndarray], *, cell_m: float = 0.02) -> list[float]:
@@ -907,12 +945,15 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             if lab in on_ring:
                 continue
             comp = labels == lab
+            # inside a lid found already (its other side, where it is tilted through road level): that lid
+            if any(r.obj.type == "manhole_cover" and not (comp & ~r.cells).any() for r in regions):
+                continue
             region = _measure_region(grid, height, comp, big & ~comp, cfg, points)
             if region is not None:
                 regions.append(region)
         if ring_cover is not None:
             regions.append(ring_cover)
-        regions = _merge_split_lids(grid, height, regions, big, cfg, points, tried=tried)
+        regions = _merge_split_lids(grid, height, regions, big, threshold, cfg, points, tried=tried)
         # a lid under the threshold that the noise sets: sought against its cell-to-cell part alone (the
         # band's noise less the road's slow shape: a cell about its neighbours)
         scatter = None  # the cells' own scatter, once, for the searches below the threshold
@@ -942,6 +983,7 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             below = _cover_below_the_floor(grid, height, scatter, regions, cfg, points)
             if below is not None:
                 regions = _with_cover(regions, below)
+        regions = one_cover_per_lid(regions)
         for region in regions:
             if region.obj.type == "other" and region.obj.height_m >= cfg.robust_kerb_min_m:
                 _mark_kerb(grid, height, region, cfg)
