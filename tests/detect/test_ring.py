@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from manholescan.detect import ring
 from manholescan.detect.ring import ring_kernel, strongest_ring
 
 
@@ -28,6 +29,23 @@ def test_an_arc_among_scattered_marks_gives_its_centre_and_radius():
     assert vote is not None
     assert np.hypot(*(vote.centre_ij - (40.0, 57.0))) <= 1.0 and vote.radius_cells == 18.0
     assert vote.share > 0.3 and vote.excess > 10
+
+
+def test_the_kernel_spectra_kept_between_frames_give_the_same_vote():
+    """The ring kernels' FFTs are kept per radius and FFT shape (the next frame of a camera reuses them)."""
+    rng = np.random.default_rng(1)
+    shape = (70, 90)
+    marked = _arc(shape, (35.0, 40.0), 16.0, 0, 200) | (rng.random(shape) < 0.02)
+    seen = rng.random(shape) < 0.97
+    ring._ring_spectrum.cache_clear()
+    cold = strongest_ring(marked, seen, np.arange(10.0, 22.0))
+    warm = strongest_ring(marked, seen, np.arange(10.0, 22.0))
+    assert ring._ring_spectrum.cache_info().hits == 12
+    assert np.array_equal(cold.centre_ij, warm.centre_ij) and np.hypot(*(cold.centre_ij - (35.0, 40.0))) <= 1.0
+    assert (cold.radius_cells, cold.share, cold.seen, cold.excess) == (warm.radius_cells, warm.share, warm.seen,
+                                                                       warm.excess)
+    spectrum, half, total = ring._ring_spectrum(16.0, (128, 128))
+    assert not spectrum.flags.writeable and half == ring_kernel(16.0).shape[0] // 2 and total == ring_kernel(16.0).sum()
 
 
 def test_a_long_arc_outranks_a_short_one_of_the_same_share():

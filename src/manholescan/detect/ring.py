@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy import fft
@@ -38,6 +39,15 @@ def ring_kernel(radius_cells: float, *, half_width_cells: float = 1.0) -> np.nda
     return (np.abs(np.hypot(x, y) - radius_cells) <= half_width_cells).astype(np.float64)
 
 
+@lru_cache(maxsize=128)
+def _ring_spectrum(radius_cells: float, shape: tuple[int, int]) -> tuple[np.ndarray, int, float]:
+    """The ring kernel's real FFT at ``shape`` (read-only; frames of one camera share their shapes), its half size and sum."""
+    kernel = ring_kernel(radius_cells)
+    spectrum = fft.rfft2(kernel.astype(np.float32), shape)
+    spectrum.flags.writeable = False
+    return spectrum, kernel.shape[0] // 2, float(kernel.sum())
+
+
 def strongest_ring(marked: np.ndarray, seen: np.ndarray, radii_cells: np.ndarray, *,
                    min_seen_share: float = 0.3) -> RingVote | None:
     """A circle Hough transform: the circle (any centre, one of ``radii_cells``) whose band stands most above chance.
@@ -58,13 +68,11 @@ def strongest_ring(marked: np.ndarray, seen: np.ndarray, radii_cells: np.ndarray
     f_seen = fft.rfft2(seen.astype(np.float32), shape)
     best: RingVote | None = None
     for radius in radii_cells:
-        kernel = ring_kernel(float(radius))
-        k = kernel.shape[0] // 2
-        f_kernel = fft.rfft2(kernel.astype(np.float32), shape)
+        f_kernel, k, kernel_sum = _ring_spectrum(float(radius), shape)
         crop = (slice(k, k + marked.shape[0]), slice(k, k + marked.shape[1]))
         votes = np.rint(fft.irfft2(f_marked * f_kernel, shape)[crop]).astype(np.float64)
         band = np.rint(fft.irfft2(f_seen * f_kernel, shape)[crop]).astype(np.float64)
-        enough = band >= min_seen_share * kernel.sum()
+        enough = band >= min_seen_share * kernel_sum
         if not enough.any():
             continue
         expected = p0 * np.maximum(band, 1.0)
