@@ -308,9 +308,13 @@ def worker_main(args: argparse.Namespace) -> int:
     import manholescan.methods.robust  # noqa: F401
     import sklearn.cluster  # noqa: F401
 
+    from manholescan import keep_freed_memory
+
     setting = args._worker
     out: dict = {"setting": setting, "load_start": _loadavg(), "env": {k: os.environ.get(k) for k in THREAD_VARS},
-                 "threadpools": _threadpools(), "numpy": np.__version__}
+                 "threadpools": _threadpools(), "numpy": np.__version__,
+                 # as the command line and the batch workers run: freed memory kept for the next frame
+                 "keep_freed_memory": keep_freed_memory()}
     info, points, raws = load_frames(args.data)
     n = len(points)
     _progress(f"{SETTINGS[setting]}: cold starts")
@@ -527,7 +531,10 @@ def write_report(results: dict, info: dict, args: argparse.Namespace, meta: dict
              "earlier peak, including the imports', so it reads low or 0 for small inspections). tracemalloc does "
              "not see memory that compiled code allocates itself (scipy's k-d trees, scikit-learn's neighbour "
              "lists), so for the reference only the RSS figures are right. Stage \"outside run_method\" is "
-             "`inspect_cloud`'s own work around the method (building the report and the output cloud).",
+             "`inspect_cloud`'s own work around the method (building the report and the output cloud). Each "
+             "timing process first calls `manholescan.keep_freed_memory()`, as the command line and the batch "
+             "workers do (glibc keeps freed memory for the next frame instead of faulting in new pages: "
+             f"{'done' if all(r.get('keep_freed_memory') for r in results.values() if isinstance(r, dict)) else 'not available here'}).",
              "",
              "The reference is `benchmarks/reference_paper.py`: the same stage functions as `--method paper` "
              f"but scikit-learn's `DBSCAN(eps=cover_diameter/3, min_samples=dbscan_min_points)` on the full "

@@ -8,6 +8,7 @@ from __future__ import annotations
 from importlib import metadata as _metadata
 from typing import TYPE_CHECKING, Any
 
+from ._memory import keep_freed_memory
 from .config import Config, load_config
 from .errors import InputError, ManholescanError
 
@@ -22,7 +23,7 @@ except _metadata.PackageNotFoundError:  # running from a source tree without ins
 
 __all__ = [
     "Config", "InputError", "ManholescanError", "__version__", "inspect", "inspect_cloud", "inspect_frame",
-    "load_config",
+    "keep_freed_memory", "load_config",
 ]
 
 

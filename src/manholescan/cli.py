@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, get_args
 
+from ._memory import keep_freed_memory
 from .config import Config, field_types, load_config
 from .errors import ConfigError, InputError
 
@@ -223,6 +224,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     if args.command == "bench":  # every option is the benchmark script's
         args.bench_args = extra + list(args.bench_args)
+    if not getattr(args, "max_memory_mb", None):  # a memory cap asks for memory back, not for speed
+        keep_freed_memory()
     try:
         return int(args.func(args))
     except InputError as exc:

@@ -16,6 +16,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
+from .._memory import keep_freed_memory
 from ..errors import InputError
 from .tasks import Outcome, Task, blank_row, error_text, init_worker, one_thread, prime, run_scan, warm_up
 
@@ -50,6 +51,8 @@ def _worker_main(conn: Any, max_memory_mb: int | None) -> None:
     """A worker process: set up, say ready, then inspect each task received until told to stop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the client's: it stops the workers
     init_worker()
+    if not max_memory_mb:  # under a cap, freed memory goes back to the system
+        keep_freed_memory()
     try:
         warm_up()
         if max_memory_mb:
