@@ -49,7 +49,7 @@ def test_one_region_as_large_as_a_quarter_lid_keeps_the_measurement_of_each():
 
 def test_debris_lumps_are_measured_once_each_and_their_pairs_not_as_a_lid(monkeypatch):
     """Debris of bench_frame.py: three raised lumps with road between them. Each is measured once; no pair is
-    measured as one lid (``raised_apart``)."""
+    measured as one lid (``raised_apart``), and no lump with its walls is fit as a gap's arc (it fills its hull)."""
     _, _, points, _ = simulate_scene(8, 2024, kind="debris", camera=Camera())
     seen = []
     measure = robust._measure_region
@@ -59,10 +59,15 @@ def test_debris_lumps_are_measured_once_each_and_their_pairs_not_as_a_lid(monkey
         seen.append((kwargs.get("cover_only", False), None if region is None else region.obj.type))
         return region
 
+    arcs = []
+    arc = robust._disk_inside_arc
     monkeypatch.setattr(robust, "_measure_region", recorded)
+    monkeypatch.setattr(robust, "_disk_inside_arc", lambda grid, comp, cfg: arcs.append(int(comp.sum()))
+                        or arc(grid, comp, cfg))
     result = robust.run_robust(points, Config())
     assert result.anomaly_type == "other" and result.status == "abnormal"
     assert seen == [(False, "other")] * 3
+    assert len(arcs) == 1  # the three pieces together (_pieces_of_one_ring); before, each lump and its walls too
 
     # pairs tried after all: measured as covers only, none is one, and the report is the same
     seen.clear()
@@ -91,21 +96,19 @@ def test_raised_apart_only_for_two_raised_regions_with_seen_road_between():
     a, b = _blob(shape, (30, 15), 5), _blob(shape, (30, 45), 5)
     height = np.where(a | b, 0.03, 0.0)
     valid = np.ones(shape, dtype=bool)
-    hull = np.zeros(shape, dtype=bool)
-    hull[25:36, 10:51] = True
-    assert robust.raised_apart(height, valid, a, b, hull, 0.014)
+    assert robust.raised_apart(height, valid, a, b, 0.014)
     # one side sunk (a lid tilted through road level): may be one lid
-    assert not robust.raised_apart(np.where(b, -0.03, height), valid, a, b, hull, 0.014)
+    assert not robust.raised_apart(np.where(b, -0.03, height), valid, a, b, 0.014)
     # both under the level (a lid just over the threshold, split by its noise): may be one lid
-    assert not robust.raised_apart(height * 0.4, valid, a, b, hull, 0.014)
+    assert not robust.raised_apart(height * 0.4, valid, a, b, 0.014)
     # unseen cells from one to the other: a lid's cells there could have joined them
     unseen = valid.copy()
     unseen[29:32, 15:46] = False
-    assert not robust.raised_apart(height, unseen & ~(a | b) | a | b, a, b, hull, 0.014)
+    assert not robust.raised_apart(height, unseen & ~(a | b) | a | b, a, b, 0.014)
     # an unseen band with seen road on either side of it: the road there is on no raised lid
     unseen = valid.copy()
     unseen[:, 28:32] = False
-    assert robust.raised_apart(height, unseen, a, b, hull, 0.014)
+    assert robust.raised_apart(height, unseen, a, b, 0.014)
 
 
 def test_a_lid_tilted_through_road_level_is_one_cover():

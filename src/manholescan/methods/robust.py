@@ -421,7 +421,9 @@ def _cover_from_gap_walls(grid: HeightGrid, height: np.ndarray, h: np.ndarray, n
     min_cells = cfg.robust_min_object_area_m2 / grid.cell_m**2
     for lab in [i + 1 for i in np.argsort(-sizes) if sizes[i] >= min_cells][:3]:
         comp = labels == lab
-        if _disk_inside_arc(grid, comp, cfg) is None:
+        # an arc of a gap holds a small share of its hull (on six sets every disk found here held 14 % or
+        # less; a lump of debris with its walls, 50-100 %, cost a circle fit each: 1 ms)
+        if comp.sum() >= 0.5 * hull_cell_count(comp) or _disk_inside_arc(grid, comp, cfg) is None:
             continue
         region = _measure_region(grid, height, comp, big & ~comp, cfg, points, walls, cover_only=True)
         if region is not None and region.obj.type == "manhole_cover":
@@ -560,10 +562,9 @@ def _pieces_of_one_ring(grid: HeightGrid, height: np.ndarray, labels: np.ndarray
     return cover, {lab for lab in order if (labels[cover.cells] == lab).any()}, big
 
 
-def raised_apart(height: np.ndarray, valid: np.ndarray, a: np.ndarray, b: np.ndarray, hull: np.ndarray,
-                 level_m: float) -> bool:
+def raised_apart(height: np.ndarray, valid: np.ndarray, a: np.ndarray, b: np.ndarray, level_m: float) -> bool:
     """Two regions ``a``, ``b`` that no lid's plane joins: both stand ``level_m`` or more over the road (their
-    medians) and only seen cells lie between them in their ``hull``.
+    medians) and no unseen cells join them (within the box around both).
 
     A plane at that level on both is at least at it everywhere between them (it is linear along every
     segment), so a lid's seen cells there would be off the road too and the two would be one region; only
@@ -572,8 +573,8 @@ def raised_apart(height: np.ndarray, valid: np.ndarray, a: np.ndarray, b: np.nda
     seen_a, seen_b = height[a & valid], height[b & valid]
     if not (seen_a.size and seen_b.size) or min(median(seen_a), median(seen_b)) < level_m:
         return False
-    win = bounding_window(hull, 1)
-    labels, _ = ndimage.label((a | b | (hull & ~valid))[win], EIGHT)
+    win = bounding_window(a | b, 0)
+    labels, _ = ndimage.label((a | b | ~valid)[win], EIGHT)
     return not np.intersect1d(labels[a[win]], labels[b[win]]).size
 
 
@@ -609,12 +610,12 @@ def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region
         for b in others[a_index + 1 :]:
             if np.linalg.norm(a.obj.centre[:2] - b.obj.centre[:2]) > reach:
                 continue
+            if (a.comp is not None and b.comp is not None
+                    and raised_apart(height, grid.valid, a.comp, b.comp, threshold + cfg.robust_lid_tolerance_m)):
+                continue
             if hull_cell_count(a.cells | b.cells) < min_cells:
                 continue
             pair = hull_mask(a.cells | b.cells)
-            if (a.comp is not None and b.comp is not None
-                    and raised_apart(height, grid.valid, a.comp, b.comp, pair, threshold + cfg.robust_lid_tolerance_m)):
-                continue
             merged = _measure_region(grid, height, pair, big & ~pair, cfg, points, cover_only=True)
             if merged is not None and merged.obj.type == "manhole_cover":
                 return [r for r in regions if r is not a and r is not b] + [merged]
