@@ -356,6 +356,39 @@ def test_noise_blobs_of_a_far_road_are_within_its_noise_and_do_not_decide():
     assert abs(with_box.height_m - 0.08) < 0.03  # its top and the road each carry 9 mm of noise
 
 
+def test_a_pothole_a_third_of_a_lid_under_five_road_sigmas_is_not_noise():
+    """Noise blobs are a few cells across; a pit of 0.049 m^2 (a quarter of the smallest lid is 0.031) 4 cm
+    deep on the far road of the test above is real, though under 5 of its sigmas (it was within the noise:
+    smaller than a lid)."""
+    x, y, z = correlated_road(0.009, 0.03, seed=5)
+    pit = np.hypot(x - 0.1, y + 0.1) <= 0.125
+    z = z.copy()
+    z[pit] -= 0.04
+    result = run_robust(cloud(x, y, z), CFG, z_up=True)
+    found = max((o for o in result.objects if o.type == "other"), key=lambda o: len(o.index))
+    assert found.height_m < CFG.robust_other_sigmas * found.noise_m  # under the sigma test, yet not noise
+    assert not found.within_noise and result.status == "abnormal" and result.anomaly_type == "other"
+    assert abs(result.height_m - 0.04) < 0.015  # its floor and the road each carry 9 mm of correlated noise
+
+
+@pytest.mark.parametrize(("rise_m", "searched"), [(0.015, True), (0.045, False)])
+def test_the_gap_ring_search_runs_beside_objects_under_3_cm_only(monkeypatch, rise_m, searched):
+    """An object that would decide (over 3 cm, not within the noise) stops the search for a lid by its gap ring
+    alone (its outline is a trough too); one under 3 cm does not (a low lid's own region, read as other)."""
+    from manholescan.methods import robust
+
+    x, y, z = road(noise=0.001, seed=3)
+    box = (np.abs(x - 0.1) < 0.06) & (np.abs(y + 0.1) < 0.06)
+    z = z.copy()
+    z[box] += rise_m
+    calls = []
+    ring = robust._cover_from_gap_ring
+    monkeypatch.setattr(robust, "_cover_from_gap_ring", lambda *a, **k: calls.append(1) or ring(*a, **k))
+    result = run_robust(cloud(x, y, z), CFG, z_up=True)
+    assert [o.type for o in result.objects] == ["other"] and not result.objects[0].within_noise
+    assert bool(calls) is searched
+
+
 def test_square_lid_with_a_patch_of_no_data_at_its_edge_is_still_a_square():
     """A dark or specular patch where the camera saw nothing is not a hole in the lid."""
     x, y, z = road(noise=0.001, seed=6)

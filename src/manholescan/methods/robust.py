@@ -339,9 +339,9 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         centre=np.r_[centre_xy, median(values) + _reference_at(points, centre_xy)],
         shape="irregular", noise_m=noise,
         # noise blobs of a far, noisy road stand a few of its sigmas high and are a few cells across; an
-        # object as large as a lid is not noise, whatever the ratio
+        # object a quarter of the smallest lid or larger is not noise, whatever the ratio
         within_noise=bool(detected_m < cfg.robust_other_sigmas * noise
-                          and len(region_ij) * cell * cell < np.pi * cfg.robust_cover_radius_min_m**2),
+                          and len(region_ij) < _min_lid_hull_cells(grid, cfg)),
     )
     return Region(filled, obj, lid)
 
@@ -974,7 +974,7 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             flush = _cover_from_gap_walls(grid, height, h, near, big, cfg, points)
             # a lid whose gap is only a trough under the noise: proposed by its ring alone, so not where
             # the frame holds a real object (the ring's evidence is weak; an object's outline is a trough too)
-            if flush is None and all(r.obj.within_noise for r in regions):
+            if flush is None and all(r.obj.within_noise or r.obj.height_m <= cfg.abnormal_height_m for r in regions):
                 flush = _cover_from_gap_ring(grid, height, big, cfg, points)
             if flush is not None:
                 regions = _with_cover(regions, flush)
