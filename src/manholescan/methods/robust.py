@@ -341,7 +341,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         # noise blobs of a far, noisy road stand a few of its sigmas high and are a few cells across; an
         # object a quarter of the smallest lid or larger is not noise, whatever the ratio
         within_noise=bool(detected_m < cfg.robust_other_sigmas * noise
-                          and len(region_ij) < _min_lid_hull_cells(grid, cfg)),
+                          and len(region_ij) < _quarter_lid_cells(grid, cfg)),
     )
     return Region(filled, obj, lid)
 
@@ -530,8 +530,9 @@ def _smooth_window(grid: HeightGrid, cfg: Config) -> int:
     return max(3, int(round(cfg.robust_smooth_m / grid.cell_m)) | 1)
 
 
-def _min_lid_hull_cells(grid: HeightGrid, cfg: Config) -> float:
-    """A quarter of the smallest lid, in cells: a region (or pair) whose convex hull is smaller cannot hold a lid."""
+def _quarter_lid_cells(grid: HeightGrid, cfg: Config) -> float:
+    """A quarter of the smallest lid's area, in cells: a region (or pair) whose convex hull is smaller cannot
+    hold a lid, and an object this large is no blob of the road's noise."""
     return 0.25 * np.pi * cfg.robust_cover_radius_min_m**2 / grid.cell_m**2
 
 
@@ -553,7 +554,7 @@ def _pieces_of_one_ring(grid: HeightGrid, height: np.ndarray, labels: np.ndarray
     if len(order) < 2:
         return None
     sizes = label_sizes(labels, int(labels.max()))[np.asarray(order) - 1]
-    if (sizes >= _min_lid_hull_cells(grid, cfg)).any():
+    if (sizes >= _quarter_lid_cells(grid, cfg)).any():
         return None
     disk = _disk_inside_arc(grid, big, cfg)
     cover = None if disk is None else _measure_region(grid, height, disk, big & ~disk, cfg, points, cover_only=True)
@@ -591,7 +592,7 @@ def _merge_split_lids(grid: HeightGrid, height: np.ndarray, regions: list[Region
     reach = 2.0 * cfg.cover_radius_max_m
     # a pair whose hull is under a quarter of the smallest lid cannot hold one (the halves of a tilted
     # lid span all of it); pieces of a gap ring are joined first, as their disk
-    min_cells = _min_lid_hull_cells(grid, cfg)
+    min_cells = _quarter_lid_cells(grid, cfg)
     # a region on a lid found already is part of it
     covers = [r.cells for r in regions if r.obj.type == "manhole_cover"]
     others = [r for r in regions if r.obj.type != "manhole_cover" and not any((r.cells & c).any() for c in covers)]
@@ -744,7 +745,7 @@ def _cover_under_the_noise(grid: HeightGrid, height: np.ndarray, threshold: floa
     _, _, labels, order = off_road_regions(grid, height, threshold, cfg)
     big = np.isin(labels, order)
     # a lid cut by the view, or the arc of a near-flush lid's gap, spans more; the noise's blobs are smaller
-    min_cells = _min_lid_hull_cells(grid, cfg)
+    min_cells = _quarter_lid_cells(grid, cfg)
     for lab in order:
         comp = labels == lab
         if hull_cell_count(comp) < min_cells or (candidate is not None and not candidate(comp)):
@@ -972,9 +973,10 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
                 regions = _with_cover(regions, low)
         if not any(r.obj.type == "manhole_cover" for r in regions):
             flush = _cover_from_gap_walls(grid, height, h, near, big, cfg, points)
-            # a lid whose gap is only a trough under the noise: proposed by its ring alone, so not where
-            # the frame holds a real object (the ring's evidence is weak; an object's outline is a trough too)
-            if flush is None and all(r.obj.within_noise or r.obj.height_m <= cfg.abnormal_height_m for r in regions):
+            # a lid whose gap is only a trough under the noise: proposed by its ring alone, so not where an
+            # object would decide the frame (the ring's evidence is weak; an object's outline is a trough too)
+            if flush is None and not any(counts_as_object(r.obj) and r.obj.height_m > cfg.abnormal_height_m
+                                         for r in regions):
                 flush = _cover_from_gap_ring(grid, height, big, cfg, points)
             if flush is not None:
                 regions = _with_cover(regions, flush)
@@ -1014,6 +1016,11 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
     )
 
 
+def counts_as_object(obj: FoundObject) -> bool:
+    """Whether an other object may decide the frame: not ``within_noise``, and not a kerb (``decide_robust``)."""
+    return not obj.within_noise and obj.shape != "kerb"
+
+
 def decide_robust(objects: list[FoundObject], cfg: Config) -> tuple[str, str, float]:
     """A found cover decides (its height against 3 cm); otherwise the tallest other object above 3 cm.
 
@@ -1025,7 +1032,7 @@ def decide_robust(objects: list[FoundObject], cfg: Config) -> tuple[str, str, fl
     if covers:
         cover = max(covers, key=lambda o: len(o.index))
         return ("abnormal" if cover.height_m > cfg.abnormal_height_m else "normal"), "manhole_cover", cover.height_m
-    real = [o for o in objects if not o.within_noise and o.shape != "kerb"]
+    real = [o for o in objects if counts_as_object(o)]
     tallest = max(real, key=lambda o: o.height_m, default=None)
     if tallest is not None and tallest.height_m > cfg.abnormal_height_m:
         return "abnormal", "other", tallest.height_m
