@@ -108,3 +108,66 @@ def test_a_square_trough_outvotes_the_circle_through_its_sides_middles():
     ring = strongest_ring(circle, seen, np.arange(10.0, 22.0))
     square = strongest_square(circle, seen, ring.centre_ij, np.arange(10.0, 20.0))
     assert square.excess < ring.excess
+
+
+def test_the_convolution_shape_reads_every_cell_of_the_map_exactly():
+    """The FFT is padded by the kernels' half size once, not twice: the wrapped part lands on padding only."""
+    from scipy import fft, ndimage
+
+    rng = np.random.default_rng(3)
+    values = rng.random((37, 52)).astype(np.float32)
+    for radius in (6.0, 11.0, 17.0):
+        reach = int(np.ceil(radius + 1.0))
+        shape = ring._convolution_shape(values.shape, reach)
+        assert all(n < m + 2 * reach + 1 for n, m in zip(shape, values.shape))  # smaller than before
+        spectrum, k, _ = ring._ring_spectrum(radius, shape)
+        fast = fft.irfft2(fft.rfft2(values, shape) * spectrum, shape)[k : k + 37, k : k + 52]
+        slow = ndimage.convolve(values.astype(np.float64), ring_kernel(radius), mode="constant")
+        assert np.allclose(fast, slow, atol=1e-3)
+
+
+def _noise_with_rings(seed, rings, shape=(130, 150)):
+    """Trough depth in noise sigmas (white) with thin rings (centre, radius, depth in sigmas) added."""
+    rng = np.random.default_rng(seed)
+    depth = rng.normal(0.0, 1.0, shape)
+    ii, jj = np.mgrid[: shape[0], : shape[1]]
+    for centre, radius, extra in rings:
+        depth[np.abs(np.hypot(ii - centre[0], jj - centre[1]) - radius) <= 0.5] += extra
+    return depth
+
+
+def test_a_ring_a_sigma_deep_is_found_by_its_summed_depth_and_not_by_its_marked_cells():
+    from manholescan.detect.ring import strongest_trough_ring
+
+    radii = np.arange(20.0, 46.0, 2.0)
+    judged = np.ones((130, 150), dtype=bool)
+    for seed in range(3):
+        depth = _noise_with_rings(seed, [((62.0, 71.0), 30.0, 1.0)])
+        vote = strongest_trough_ring(np.clip(depth, -3.0, 3.0), judged, radii, min_score=7.0)
+        assert vote is not None and vote.score > 8.5
+        assert np.hypot(*(vote.centre_ij - (62.0, 71.0))) <= 1.0 and vote.radius_cells == 30.0
+        # the same ring counted past 3 sigmas (the gap-ring vote's marks): a 2 % chance per ring cell
+        marks = strongest_ring(depth > 3.0, judged, radii)
+        assert marks is None or np.hypot(*(marks.centre_ij - (62.0, 71.0))) > 2.0 or marks.excess < 3.0
+
+
+def test_noise_alone_scores_under_six_sigmas_and_gives_none():
+    from manholescan.detect.ring import strongest_trough_ring
+
+    radii = np.arange(20.0, 46.0, 2.0)
+    judged = np.ones((130, 150), dtype=bool)
+    judged[:, :20] = False  # a part of the view not judged: circles there count their seen band only
+    for seed in range(4):
+        noise = np.clip(_noise_with_rings(seed, []), -3.0, 3.0)
+        assert strongest_trough_ring(noise, judged, radii, min_score=6.0) is None
+
+
+def test_block_sum_counts_the_cells_of_each_block():
+    from manholescan.detect.ring import block_sum
+
+    mask = np.zeros((5, 6), dtype=bool)
+    mask[0, :3] = True
+    mask[4, 5] = True
+    counts = block_sum(mask, 2)
+    assert counts.shape == (3, 3) and counts[0, 0] == 2 and counts[0, 1] == 1 and counts[2, 2] == 1
+    assert counts.sum() == mask.sum()

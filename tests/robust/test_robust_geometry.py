@@ -221,10 +221,18 @@ def test_near_flush_lid_seen_from_above_is_found_by_its_gap_walls(seed, monkeypa
     assert abs(result.height_m - truth["true_height_cm"] / 100) < 0.0015
     cover = next(o for o in result.objects if o.type == "manhole_cover")
     assert abs(cover.radius_m - truth["radius_m"]) / truth["radius_m"] < 0.02
-    # without the gap walls the map's trough ring still shows this lid; without both, nothing does
+    # without the gap walls the map's trough ring still shows this lid; without it, the trough's depth
+    # summed along the ring (the last search); without all three, nothing does
     no_walls = replace(CFG, robust_gap_sigmas=1e6)
     assert run_robust(points, no_walls).anomaly_type == "manhole_cover"
     monkeypatch.setattr(robust, "_cover_from_gap_ring", lambda *args, **kwargs: None)
+    faint = run_robust(points, no_walls)
+    assert faint.anomaly_type == "manhole_cover"
+    assert abs(faint.height_m - truth["true_height_cm"] / 100) < 0.0015
+    # its circle is the trough's: the gap's (seeds 0, 2: radius 0.330) or the frame's outer edge (seed 1: 0.400)
+    found = next(o for o in faint.objects if o.type == "manhole_cover")
+    assert np.hypot(*(found.centre[:2] - cover.centre[:2])) < 0.01
+    monkeypatch.setattr(robust, "_cover_from_trough_ring", lambda *args, **kwargs: None)
     assert run_robust(points, no_walls).anomaly_type != "manhole_cover"
 
 
@@ -638,7 +646,7 @@ def test_box_mean_averages_the_seen_cells_and_marks_the_squares_mostly_seen():
 
 
 def test_trough_cells_marks_a_thin_trough_under_noise_and_only_where_judged():
-    from manholescan.segment.grid import trough_cells
+    from manholescan.segment.grid import trough_cells, trough_depth
 
     rng = np.random.default_rng(0)
     values = rng.normal(0, 0.002, (80, 80))
@@ -646,12 +654,13 @@ def test_trough_cells_marks_a_thin_trough_under_noise_and_only_where_judged():
     valid = np.ones(values.shape, dtype=bool)
     allowed = np.zeros(values.shape, dtype=bool)
     allowed[10:70, 10:70] = True
-    marked, judged = trough_cells(values, valid, allowed, 5, 3.0)
+    below, judged = trough_depth(values, valid, allowed, 5)
+    marked = trough_cells(below, judged, 3.0)
     assert not (marked & ~judged).any() and not judged[:10].any()
     assert marked[10:70, 40].mean() > 0.9  # the trough, where judged
     assert (marked[10:70, 10:70].sum() - marked[10:70, 40].sum()) < 0.01 * 60 * 60  # noise: a 3 sigma tail
     valid[:, 60:] = False  # a square at the edge of what is seen keeps too few cells: not judged
-    _, judged = trough_cells(values, valid, allowed, 5, 3.0)
+    _, judged = trough_depth(values, valid, allowed, 5)
     assert not judged[:, 59].any() and judged[20, 50]
 
 

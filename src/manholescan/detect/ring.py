@@ -8,6 +8,8 @@ from functools import lru_cache
 import numpy as np
 from scipy import fft
 
+from .._stats import median
+
 
 @dataclass(frozen=True)
 class RingVote:
@@ -32,6 +34,13 @@ def block_any(mask: np.ndarray, block: int) -> np.ndarray:
     return padded.reshape(n[0], block, n[1], block).any(axis=(1, 3))
 
 
+def block_sum(mask: np.ndarray, block: int) -> np.ndarray:
+    """How many cells of the mask each ``block`` x ``block`` block holds (padded at the far edges)."""
+    n = -(-np.array(mask.shape) // block)
+    padded = np.pad(mask, ((0, block * n[0] - mask.shape[0]), (0, block * n[1] - mask.shape[1])))
+    return padded.reshape(n[0], block, n[1], block).sum(axis=(1, 3))
+
+
 def ring_kernel(radius_cells: float, *, half_width_cells: float = 1.0) -> np.ndarray:
     """The cells of a square array whose centres lie within ``half_width_cells`` of a circle of ``radius_cells``."""
     r = int(np.ceil(radius_cells + half_width_cells))
@@ -39,10 +48,21 @@ def ring_kernel(radius_cells: float, *, half_width_cells: float = 1.0) -> np.nda
     return (np.abs(np.hypot(x, y) - radius_cells) <= half_width_cells).astype(np.float64)
 
 
+def _convolution_shape(shape: tuple[int, ...], reach: int) -> tuple[int, ...]:
+    """The FFT shape for a map convolved with kernels of half size ``reach`` or less, read on the map's own cells.
+
+    A circular convolution of length L adds to each output the linear one's value L away; the linear one
+    runs from 0 to n + 2 reach - 1 and the map's cells are read from reach to n + reach - 1, so L >= n +
+    reach keeps them exact (not n + 2 reach: the wrapped part falls on the padding, which is not read).
+    """
+    return tuple(fft.next_fast_len(n + reach, real=True) for n in shape)
+
+
 @lru_cache(maxsize=128)
-def _ring_spectrum(radius_cells: float, shape: tuple[int, int]) -> tuple[np.ndarray, int, float]:
+def _ring_spectrum(radius_cells: float, shape: tuple[int, int],
+                   half_width_cells: float = 1.0) -> tuple[np.ndarray, int, float]:
     """The ring kernel's real FFT at ``shape`` (read-only; frames of one camera share their shapes), its half size and sum."""
-    kernel = ring_kernel(radius_cells)
+    kernel = ring_kernel(radius_cells, half_width_cells=half_width_cells)
     spectrum = fft.rfft2(kernel.astype(np.float32), shape)
     spectrum.flags.writeable = False
     return spectrum, kernel.shape[0] // 2, float(kernel.sum())
@@ -62,7 +82,7 @@ def strongest_ring(marked: np.ndarray, seen: np.ndarray, radii_cells: np.ndarray
         return None
     p0 = float(marked.sum()) / max(1, int(seen.sum()))
     reach = int(np.ceil(max(radii_cells) + 1.0))
-    shape = tuple(fft.next_fast_len(n + 2 * reach + 1, real=True) for n in marked.shape)
+    shape = _convolution_shape(marked.shape, reach)
     # the convolutions count cells (0/1 masks and kernels): single precision, rounded, gives them exactly
     f_marked = fft.rfft2(marked.astype(np.float32), shape)
     f_seen = fft.rfft2(seen.astype(np.float32), shape)
@@ -152,3 +172,78 @@ def strongest_square(marked: np.ndarray, seen: np.ndarray, centre_ij: np.ndarray
                 best = SquareVote((base + shifts[k]).astype(np.float64), float(half), float(angle),
                                   float(votes[k] / max(looked[k], 1)), int(looked[k]), float(excess[k]))
     return best
+
+
+@dataclass(frozen=True)
+class TroughVote:
+    """The strongest circle of a matched-filter vote: centre (row, column, in cells), radius in cells, score.
+
+    ``score`` is the circle's sum of trough depth, in robust sigmas of the same sum over every centre of
+    the map at that radius (the map's own null: most centres have no lid).
+    """
+
+    centre_ij: np.ndarray
+    radius_cells: float
+    score: float
+
+
+def trough_ring_scores(depth: np.ndarray, judged: np.ndarray, radii_cells: np.ndarray, *,
+                       min_seen_share: float = 0.3, null_stride: int = 3) -> list[np.ndarray]:
+    """Per radius, every centre's circle scored by the ``depth`` summed along it, in sigmas of the map's own sums.
+
+    ``depth``: how far each judged cell lies below its surroundings, in its noise's sigmas. Per radius the
+    sum over the circle's band (``ring_kernel``, one FFT convolution) is divided by the root of the band's
+    judged cells and scored against the same statistic at the other centres (median and robust sigma over
+    those of every ``null_stride``-th row and column): depth noise correlated over cells, which a sum does
+    not average down, then sets the scale, not a model of it. ``-inf`` where under ``min_seen_share`` of
+    the band is judged.
+    """
+    if not judged.any() or len(radii_cells) == 0:
+        return []
+    reach = int(np.ceil(max(radii_cells) + 1.0))
+    shape = _convolution_shape(depth.shape, reach)
+    f_depth = fft.rfft2(np.where(judged, depth, 0.0).astype(np.float32), shape)
+    # the judged cells in each band, counted on blocks of 2 x 2 cells with a ring half as wide (a quarter
+    # of the cost; it only scales the sums, and the band's count changes slowly from centre to centre)
+    pairs = block_sum(judged, 2)
+    half_shape = _convolution_shape(pairs.shape, reach // 2 + 1)
+    f_pairs = fft.rfft2(pairs.astype(np.float32), half_shape)
+    scores = []
+    for radius in radii_cells:
+        f_kernel, k, kernel_sum = _ring_spectrum(float(radius), shape)
+        f_half, h, half_sum = _ring_spectrum(0.5 * float(radius), half_shape, 0.5)
+        band = fft.irfft2(f_pairs * f_half, half_shape)[h : h + pairs.shape[0], h : h + pairs.shape[1]]
+        band = np.repeat(np.repeat(band * (kernel_sum / (4.0 * half_sum)), 2, axis=0), 2, axis=1)
+        band = band[: depth.shape[0], : depth.shape[1]]
+        z = fft.irfft2(f_depth * f_kernel, shape)[k : k + depth.shape[0], k : k + depth.shape[1]]
+        enough = band >= min_seen_share * kernel_sum
+        z /= np.sqrt(np.maximum(band, 1.0))
+        null = z[::null_stride, ::null_stride][enough[::null_stride, ::null_stride]]
+        if len(null) < 10:
+            scores.append(np.full(depth.shape, -np.inf, dtype=np.float32))
+            continue
+        middle = median(null)
+        z -= middle
+        z /= max(1.4826 * median(np.abs(null - middle)), 1e-12)
+        z[~enough] = -np.inf
+        scores.append(z)
+    return scores
+
+
+def strongest_trough_ring(depth: np.ndarray, judged: np.ndarray, radii_cells: np.ndarray, *,
+                          min_score: float) -> TroughVote | None:
+    """A matched filter for a thin circular trough: the circle (any centre, one of ``radii_cells``) along which
+    ``depth`` (how far each judged cell lies below its surroundings, in its noise's sigmas) sums highest.
+
+    The vote of ``strongest_ring`` counts cells past a threshold; a gap that stands a sigma or two under the
+    noise crosses it in few cells, while its depth, summed along a circle of hundreds of cells, still stands
+    out (the filter matched to a thin ring in white noise; ``trough_ring_scores``). None unless it scores
+    ``min_score``.
+    """
+    scores = trough_ring_scores(depth, judged, radii_cells)
+    tops = [float(z.max()) for z in scores]
+    if not tops or max(tops) < min_score:
+        return None
+    best = int(np.argmax(tops))
+    at = np.unravel_index(int(np.argmax(scores[best])), depth.shape)
+    return TroughVote(np.array(at, dtype=np.float64), float(radii_cells[best]), tops[best])

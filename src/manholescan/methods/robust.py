@@ -21,7 +21,8 @@ from ..config import Config
 from ..detect.kerb import kerb_step
 from ..detect.rim import (PointHeights, edge_midpoints, occluded_rim, occluded_sectors, refine_circle_on_points,
                           refine_rectangle_on_points, rim_coverage_deg, shadowed_rim, shadowed_sectors)
-from ..detect.ring import RingVote, block_any, outline_distance, strongest_ring, strongest_square
+from ..detect.ring import (RingVote, block_any, outline_distance, strongest_ring, strongest_square,
+                           strongest_trough_ring)
 from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.height import top_level
 from ..measure.planes import LocalPlane, fit_height_plane, split_slope_spread
@@ -29,7 +30,7 @@ from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
 from ..segment.cells import (EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, hull_share,
                              label_sizes, seen_near, span_m)
 from ..segment.grid import (HeightGrid, box_mean, cell_scatter, cell_std, deep_point_cells, fill_holes,
-                            height_grid, local_noise, trough_cells, without_points)
+                            height_grid, local_noise, trough_cells, trough_depth, without_points)
 from ..segment.plane import Plane, require_road
 from .result import FoundObject, MethodResult, Stopwatch
 
@@ -431,8 +432,29 @@ def _cover_from_gap_walls(grid: HeightGrid, height: np.ndarray, h: np.ndarray, n
     return None
 
 
+@dataclass(frozen=True)
+class TroughMap:
+    """Each judged cell's depth below the mean of its ``robust_smooth_m`` square (``trough_depth``), the
+    cells judged (not within a square of the view's edge), the seen area (``valid`` with its holes filled)."""
+
+    below: np.ndarray
+    judged: np.ndarray
+    seen: np.ndarray
+
+
+def trough_map(grid: HeightGrid, height: np.ndarray, cfg: Config) -> TroughMap:
+    """The map the searches for a lid by its gap's trough read (``_cover_from_gap_ring``, ``_cover_from_trough_ring``)."""
+    window = _smooth_window(grid, cfg)
+    seen = fill_holes(grid.valid)
+    # not within a square's width of the view's edge: the view's edge is no trough (the erosion by a disk
+    # of that radius, from the distance to the nearest cell not seen, at a third of its cost)
+    inner = ndimage.distance_transform_edt(np.pad(seen, 1))[1:-1, 1:-1] > window
+    below, judged = trough_depth(height, grid.valid, inner, window)
+    return TroughMap(below, judged, seen)
+
+
 def _cover_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, cfg: Config,
-                         points: PointHeights | None) -> Region | None:
+                         points: PointHeights | None, trough: TroughMap) -> Region | None:
     """A near-flush lid found by its gap ring alone: the lid-sized circle through the most trough cells.
 
     Under depth noise that hides a gap's wall points and keeps its cells under the thresholds, the gap
@@ -444,11 +466,8 @@ def _cover_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, 
     measures as a cover, with its centre in view and half its disk seen (a circle through scattered
     trough cells at the view's edge is the noise's).
     """
-    window = _smooth_window(grid, cfg)
-    seen = fill_holes(grid.valid)
-    # not within a square's width of the view's edge: the view's edge is no trough
-    inner = ndimage.binary_erosion(seen, disk(window))
-    marked, judged = trough_cells(height, grid.valid, inner, window, cfg.robust_noise_sigmas)
+    seen, judged = trough.seen, trough.judged
+    marked = trough_cells(trough.below, judged, cfg.robust_noise_sigmas)
     # blocks of about robust_ring_block_m: a trough one cell wide stays whole in them, at a fraction of the cost
     b = max(1, int(round(cfg.robust_ring_block_m / grid.cell_m)))
     step = b * grid.cell_m
@@ -523,6 +542,48 @@ def _square_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray,
     if region is None or region.obj.type != "manhole_cover" or region.obj.shape != "square":
         return None
     return region
+
+
+def _cover_from_trough_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, cfg: Config,
+                            points: PointHeights | None, trough: TroughMap) -> Region | None:
+    """A near-flush lid whose gap is a trough under the noise in nearly every cell: found by the depth summed along it.
+
+    The last search for a lid. Each judged cell (not within a smoothing square of an off-road region,
+    whose outline is a trough of its own) has its depth below its square's mean read in the local
+    noise's sigmas (the robust sigma of that depth over blocks of 8 x 8 cells: depth noise grows with range
+    and incidence across a frame), clipped at 3 (a stray deep cell is not a ring), and summed along every
+    circle of a lid's radius (``detect.ring.strongest_trough_ring``; radii 2 cells apart, each circle's band
+    a cell either side: a one-cell trough between two radii lies half in each band, a blurred one more;
+    a wider band lost more lids than it found, docs/method.md). A circle scoring
+    ``robust_trough_ring_sigmas`` or more over the map's own sums is measured as the gap-ring search's
+    disk is, with the cells along it more than a sigma deep as its gap, and kept only if it measures as a
+    cover with its centre in view and half its disk seen.
+    """
+    # an off-road region's outline is a trough too (its low side, within a smoothing square of its edge):
+    # explained already, it is not a lid's gap (a 1.5 cm box beside a circle scored 8 sigmas)
+    explained = ndimage.distance_transform_edt(~big) <= _smooth_window(grid, cfg) if big.any() else big
+    judged = trough.judged & ~explained
+    if judged.sum() < 400:
+        return None
+    sigma = 1.4826 * local_noise(np.where(judged, np.abs(trough.below), np.inf), block=8)
+    depth = np.where(judged, np.clip(trough.below / np.maximum(sigma, 1e-9), -3.0, 3.0), 0.0)
+    radii = np.arange(cfg.robust_cover_radius_min_m, cfg.cover_radius_max_m + 2 * grid.cell_m,
+                      2 * grid.cell_m) / grid.cell_m
+    vote = strongest_trough_ring(depth, judged, radii, min_score=cfg.robust_trough_ring_sigmas)
+    if vote is None or not trough.seen[tuple(vote.centre_ij.astype(np.int64))]:
+        return None
+    centre = grid.origin + (vote.centre_ij + 0.5) * grid.cell_m
+    radius = vote.radius_cells * grid.cell_m
+    ij = np.argwhere(judged & (depth > 1.0))
+    off = np.abs(np.linalg.norm(grid.centres(ij) - centre, axis=1) - radius)
+    gap = np.zeros_like(judged)
+    gap[tuple(ij[off <= 1.5 * grid.cell_m].T)] = True
+    inside = gap.copy()
+    inside[tuple(disk_cells(grid, centre, radius).T)] = True
+    if trough.seen[inside].mean() < 0.5:
+        return None
+    region = _measure_region(grid, height, inside, big & ~inside, cfg, points, gap, cover_only=True)
+    return region if region is not None and region.obj.type == "manhole_cover" else None
 
 
 def _smooth_window(grid: HeightGrid, cfg: Config) -> int:
@@ -971,13 +1032,16 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
                 low = _cover_on_the_smoothed_map(grid, height, band, threshold, cfg, points)
             if low is not None:
                 regions = _with_cover(regions, low)
+        # a lid whose gap is only a trough under the noise is proposed by its ring alone, so not where an
+        # object would decide the frame (the ring's evidence is weak; an object's outline is a trough too)
+        ring_may_propose = not any(counts_as_object(r.obj) and r.obj.height_m > cfg.abnormal_height_m
+                                   for r in regions)
+        trough = None
         if not any(r.obj.type == "manhole_cover" for r in regions):
             flush = _cover_from_gap_walls(grid, height, h, near, big, cfg, points)
-            # a lid whose gap is only a trough under the noise: proposed by its ring alone, so not where an
-            # object would decide the frame (the ring's evidence is weak; an object's outline is a trough too)
-            if flush is None and not any(counts_as_object(r.obj) and r.obj.height_m > cfg.abnormal_height_m
-                                         for r in regions):
-                flush = _cover_from_gap_ring(grid, height, big, cfg, points)
+            if flush is None and ring_may_propose:
+                trough = trough_map(grid, height, cfg)
+                flush = _cover_from_gap_ring(grid, height, big, cfg, points, trough)
             if flush is not None:
                 regions = _with_cover(regions, flush)
         if not any(r.obj.type == "manhole_cover" for r in regions):
@@ -986,6 +1050,12 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             below = _cover_below_the_floor(grid, height, scatter, regions, cfg, points)
             if below is not None:
                 regions = _with_cover(regions, below)
+        if ring_may_propose and not any(r.obj.type == "manhole_cover" for r in regions):
+            # last: a gap that hardly a cell shows, found by its depth summed along the ring
+            trough = trough_map(grid, height, cfg) if trough is None else trough
+            faint = _cover_from_trough_ring(grid, height, big, cfg, points, trough)
+            if faint is not None:
+                regions = _with_cover(regions, faint)
         regions = one_cover_per_lid(regions)
         for region in regions:
             if region.obj.type == "other" and region.obj.height_m >= cfg.robust_kerb_min_m:

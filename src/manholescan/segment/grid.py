@@ -169,20 +169,27 @@ def cell_scatter(values: np.ndarray, valid: np.ndarray, member: np.ndarray, *, w
     return robust_sigma(values[use] - mean[use]) / float(np.sqrt(1.0 - 1.0 / window**2))
 
 
-def trough_cells(values: np.ndarray, valid: np.ndarray, allowed: np.ndarray, window: int,
-                 sigmas: float) -> tuple[np.ndarray, np.ndarray]:
-    """Cells more than ``sigmas`` robust sigmas below the mean of their ``window`` square, and the cells judged.
+def trough_depth(values: np.ndarray, valid: np.ndarray, allowed: np.ndarray,
+                 window: int) -> tuple[np.ndarray, np.ndarray]:
+    """How far each judged cell lies below the mean of its ``window`` square (0 elsewhere), and the cells judged.
 
     A cell is judged where it is ``allowed`` and its square is seen nearly all round (90 %: at a hole's or
-    the view's edge a square keeps too few cells to judge by). The sigma is that of every 4th judged
-    cell's depth below its square's mean; under 400 judged cells nothing is marked.
+    the view's edge a square keeps too few cells to judge by).
     """
     mean, averaged = box_mean(values, valid, window, min_share=0.9)
     judged = averaged & allowed
+    return np.where(judged, mean - values, 0.0), judged
+
+
+def trough_cells(below: np.ndarray, judged: np.ndarray, sigmas: float) -> np.ndarray:
+    """Cells more than ``sigmas`` robust sigmas below the mean of their square (``trough_depth``).
+
+    The sigma is that of every 4th judged cell's depth below its square's mean; under 400 judged cells
+    nothing is marked.
+    """
     if judged.sum() < 400:
-        return np.zeros_like(judged), judged
-    below = np.where(judged, mean - values, 0.0)
-    return judged & (below > sigmas * robust_sigma(below[judged][::4])), judged
+        return np.zeros_like(judged)
+    return judged & (below > sigmas * robust_sigma(below[judged][::4]))
 
 
 def deep_point_cells(grid: HeightGrid, height: np.ndarray, member: np.ndarray, limit: np.ndarray,
