@@ -171,3 +171,16 @@ def test_block_sum_counts_the_cells_of_each_block():
     counts = block_sum(mask, 2)
     assert counts.shape == (3, 3) and counts[0, 0] == 2 and counts[0, 1] == 1 and counts[2, 2] == 1
     assert counts.sum() == mask.sum()
+
+
+def test_a_vote_on_whole_cells_is_refined_to_the_middle_of_the_trough():
+    """The vote's circle lies on whole cells and radii 2 cells apart; the refined one on the trough, to a quarter cell."""
+    from manholescan.detect.ring import refine_trough_circle, strongest_trough_ring
+
+    depth = _noise_with_rings(2, [((71.3, 60.6), 31.4, 1.5)])
+    depth = np.clip(depth, -3.0, 3.0)
+    judged = np.ones(depth.shape, dtype=bool)
+    vote = strongest_trough_ring(depth, judged, np.arange(20.0, 46.0, 2.0), min_score=7.0)
+    assert vote is not None and vote.radius_cells in (30.0, 32.0)
+    centre, radius = refine_trough_circle(depth, judged, vote.centre_ij, vote.radius_cells)
+    assert np.hypot(*(centre - (71.3, 60.6))) <= 0.4 and abs(radius - 31.4) <= 0.3

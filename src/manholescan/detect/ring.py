@@ -247,3 +247,33 @@ def strongest_trough_ring(depth: np.ndarray, judged: np.ndarray, radii_cells: np
     best = int(np.argmax(tops))
     at = np.unravel_index(int(np.argmax(scores[best])), depth.shape)
     return TroughVote(np.array(at, dtype=np.float64), float(radii_cells[best]), tops[best])
+
+
+def refine_trough_circle(depth: np.ndarray, judged: np.ndarray, centre_ij: np.ndarray, radius_cells: float, *,
+                         reach_cells: float = 1.5) -> tuple[np.ndarray, float]:
+    """The circle near a vote's (centre and radius within ``reach_cells``) along which the mean ``depth`` of
+    the judged cells, read between cells (bilinear), is highest: to half a cell, then to a quarter.
+
+    The vote's circles lie on whole cells and on radii 2 cells apart; a gap's trough is a cell wide, so the
+    circle that runs along its middle is read off the map itself.
+    """
+    from scipy import ndimage
+
+    weight = judged.astype(np.float64)
+    value = np.where(judged, depth, 0.0)
+    angles = np.linspace(0.0, 2 * np.pi, max(32, int(2 * np.pi * (radius_cells + reach_cells))), endpoint=False)
+    centre, radius = np.asarray(centre_ij, dtype=np.float64), float(radius_cells)
+    for reach, step in ((reach_cells, 0.5), (0.5, 0.25)):
+        offsets = np.arange(-reach, reach + 1e-9, step)
+        di, dj, dr = (a.ravel() for a in np.meshgrid(offsets, offsets, offsets, indexing="ij"))
+        r = radius + dr
+        rows = (centre[0] + di)[:, None] + r[:, None] * np.cos(angles)[None, :]
+        cols = (centre[1] + dj)[:, None] + r[:, None] * np.sin(angles)[None, :]
+        w = ndimage.map_coordinates(weight, [rows.ravel(), cols.ravel()], order=1, mode="constant")
+        v = ndimage.map_coordinates(value, [rows.ravel(), cols.ravel()], order=1, mode="constant")
+        seen = w.reshape(rows.shape).sum(axis=1)
+        mean = np.where(seen >= 0.3 * len(angles), v.reshape(rows.shape).sum(axis=1) / np.maximum(seen, 1e-9),
+                        -np.inf)
+        k = int(np.argmax(mean))
+        centre, radius = centre + np.array([di[k], dj[k]]), float(r[k])
+    return centre, radius

@@ -21,8 +21,8 @@ from ..config import Config
 from ..detect.kerb import kerb_step
 from ..detect.rim import (PointHeights, edge_midpoints, occluded_rim, occluded_sectors, refine_circle_on_points,
                           refine_rectangle_on_points, rim_coverage_deg, shadowed_rim, shadowed_sectors)
-from ..detect.ring import (RingVote, block_any, outline_distance, strongest_ring, strongest_square,
-                           strongest_trough_ring)
+from ..detect.ring import (RingVote, block_any, outline_distance, refine_trough_circle, strongest_ring,
+                           strongest_square, strongest_trough_ring)
 from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.height import top_level
 from ..measure.planes import LocalPlane, fit_height_plane, split_slope_spread
@@ -555,9 +555,10 @@ def _cover_from_trough_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarra
     circle of a lid's radius (``detect.ring.strongest_trough_ring``; radii 2 cells apart, each circle's band
     a cell either side: a one-cell trough between two radii lies half in each band, a blurred one more;
     a wider band lost more lids than it found, docs/method.md). A circle scoring
-    ``robust_trough_ring_sigmas`` or more over the map's own sums is measured as the gap-ring search's
-    disk is, with the cells along it more than a sigma deep as its gap, and kept only if it measures as a
-    cover with its centre in view and half its disk seen.
+    ``robust_trough_ring_sigmas`` or more over the map's own sums is refined to the trough's middle
+    (``detect.ring.refine_trough_circle``) and measured as the gap-ring search's disk is, with the cells
+    along it more than a sigma deep as its gap, and kept only if it measures as a cover with its centre in
+    view and half its disk seen.
     """
     # an off-road region's outline is a trough too (its low side, within a smoothing square of its edge):
     # explained already, it is not a lid's gap (a 1.5 cm box beside a circle scored 8 sigmas)
@@ -572,8 +573,9 @@ def _cover_from_trough_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarra
     vote = strongest_trough_ring(depth, judged, radii, min_score=cfg.robust_trough_ring_sigmas)
     if vote is None or not trough.seen[tuple(vote.centre_ij.astype(np.int64))]:
         return None
-    centre = grid.origin + (vote.centre_ij + 0.5) * grid.cell_m
-    radius = vote.radius_cells * grid.cell_m
+    centre_ij, radius_cells = refine_trough_circle(depth, judged, vote.centre_ij, vote.radius_cells)
+    centre = grid.origin + (centre_ij + 0.5) * grid.cell_m
+    radius = radius_cells * grid.cell_m
     ij = np.argwhere(judged & (depth > 1.0))
     off = np.abs(np.linalg.norm(grid.centres(ij) - centre, axis=1) - radius)
     gap = np.zeros_like(judged)
