@@ -35,10 +35,15 @@ def block_any(mask: np.ndarray, block: int) -> np.ndarray:
 
 
 def block_sum(mask: np.ndarray, block: int) -> np.ndarray:
-    """How many cells of the mask each ``block`` x ``block`` block holds (padded at the far edges)."""
+    """How many cells of the mask each ``block`` x ``block`` block holds (padded at the far edges), as float32."""
     n = -(-np.array(mask.shape) // block)
-    padded = np.pad(mask, ((0, block * n[0] - mask.shape[0]), (0, block * n[1] - mask.shape[1])))
-    return padded.reshape(n[0], block, n[1], block).sum(axis=(1, 3))
+    padded = np.zeros((block * n[0], block * n[1]), dtype=np.float32)
+    padded[: mask.shape[0], : mask.shape[1]] = mask
+    total = np.zeros((n[0], n[1]), dtype=np.float32)
+    for a in range(block):  # block^2 strided adds: a reshape's sum over two axes costs ten times more
+        for b in range(block):
+            total += padded[a::block, b::block]
+    return total
 
 
 def ring_kernel(radius_cells: float, *, half_width_cells: float = 1.0) -> np.ndarray:
@@ -207,7 +212,7 @@ def trough_ring_scores(depth: np.ndarray, judged: np.ndarray, radii_cells: np.nd
     # of the cost; it only scales the sums, and the band's count changes slowly from centre to centre)
     pairs = block_sum(judged, 2)
     half_shape = _convolution_shape(pairs.shape, reach // 2 + 1)
-    f_pairs = fft.rfft2(pairs.astype(np.float32), half_shape)
+    f_pairs = fft.rfft2(pairs, half_shape)
     scores = []
     for radius in radii_cells:
         f_kernel, k, kernel_sum = _ring_spectrum(float(radius), shape)
