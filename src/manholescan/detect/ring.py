@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy import fft
+from scipy import fft, ndimage
 
 from .._stats import median
 
@@ -262,8 +262,6 @@ def refine_trough_circle(depth: np.ndarray, judged: np.ndarray, centre_ij: np.nd
     The vote's circles lie on whole cells and on radii 2 cells apart; a gap's trough is a cell wide, so the
     circle that runs along its middle is read off the map itself.
     """
-    from scipy import ndimage
-
     weight = judged.astype(np.float64)
     value = np.where(judged, depth, 0.0)
     angles = np.linspace(0.0, 2 * np.pi, max(32, int(2 * np.pi * (radius_cells + reach_cells))), endpoint=False)
