@@ -1,4 +1,4 @@
-"""A lid's gap ring on a height map: the circle of a lid's radius that runs through the most marked cells."""
+"""A lid's gap ring on a height map: the circle through the most marked cells, or along which a trough sums deepest."""
 
 from __future__ import annotations
 
