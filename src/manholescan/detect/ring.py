@@ -8,7 +8,7 @@ from functools import lru_cache
 import numpy as np
 from scipy import fft, ndimage
 
-from .._stats import median
+from .._stats import median, robust_sigma
 
 
 @dataclass(frozen=True)
@@ -29,9 +29,7 @@ class RingVote:
 
 def block_any(mask: np.ndarray, block: int) -> np.ndarray:
     """The mask in ``block`` x ``block`` blocks of cells (padded at the far edges): a block is set if any of its cells is."""
-    n = -(-np.array(mask.shape) // block)
-    padded = np.pad(mask, ((0, block * n[0] - mask.shape[0]), (0, block * n[1] - mask.shape[1])))
-    return padded.reshape(n[0], block, n[1], block).any(axis=(1, 3))
+    return block_sum(mask, block) > 0
 
 
 def block_sum(mask: np.ndarray, block: int) -> np.ndarray:
@@ -227,9 +225,8 @@ def trough_ring_scores(depth: np.ndarray, judged: np.ndarray, radii_cells: np.nd
         if len(null) < 10:
             scores.append(np.full(depth.shape, -np.inf, dtype=np.float32))
             continue
-        middle = median(null)
-        z -= middle
-        z /= max(1.4826 * median(np.abs(null - middle)), 1e-12)
+        z -= median(null)
+        z /= max(robust_sigma(null), 1e-12)
         z[~enough] = -np.inf
         scores.append(z)
     return scores

@@ -453,6 +453,16 @@ def trough_map(grid: HeightGrid, height: np.ndarray, cfg: Config) -> TroughMap:
     return TroughMap(below, judged, seen)
 
 
+def cells_near_circle(grid: HeightGrid, mask: np.ndarray, centre: np.ndarray, radius_m: float,
+                      within_m: float) -> np.ndarray:
+    """The cells of ``mask`` whose centres lie within ``within_m`` of the circle (a ring search's gap cells)."""
+    ij = np.argwhere(mask)
+    off = np.abs(np.linalg.norm(grid.centres(ij) - centre, axis=1) - radius_m)
+    near = np.zeros_like(mask)
+    near[tuple(ij[off <= within_m].T)] = True
+    return near
+
+
 def _cover_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, cfg: Config,
                          points: PointHeights | None, trough: TroughMap) -> Region | None:
     """A near-flush lid found by its gap ring alone: the lid-sized circle through the most trough cells.
@@ -480,11 +490,8 @@ def _cover_from_gap_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, 
     centre_ij = grid.cells_of(centre[None])[0]
     if not ((centre_ij >= 0).all() and (centre_ij < np.array(seen.shape)).all() and seen[tuple(centre_ij)]):
         return None
-    ij = np.argwhere(marked)
     # the trough cells within the vote's band (a block) of its circle, and half a cell
-    off = np.abs(np.linalg.norm(grid.centres(ij) - centre, axis=1) - vote.radius_cells * step)
-    comp = np.zeros_like(marked)
-    comp[tuple(ij[off <= step + 0.5 * grid.cell_m].T)] = True
+    comp = cells_near_circle(grid, marked, centre, vote.radius_cells * step, step + 0.5 * grid.cell_m)
     inside = _disk_inside_arc(grid, comp, cfg)
     region = None
     if inside is not None and seen[inside].mean() >= 0.5:
@@ -576,10 +583,7 @@ def _cover_from_trough_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarra
     centre_ij, radius_cells = refine_trough_circle(depth, judged, vote.centre_ij, vote.radius_cells)
     centre = grid.origin + (centre_ij + 0.5) * grid.cell_m
     radius = radius_cells * grid.cell_m
-    ij = np.argwhere(judged & (depth > 1.0))
-    off = np.abs(np.linalg.norm(grid.centres(ij) - centre, axis=1) - radius)
-    gap = np.zeros_like(judged)
-    gap[tuple(ij[off <= 1.5 * grid.cell_m].T)] = True
+    gap = cells_near_circle(grid, judged & (depth > 1.0), centre, radius, 1.5 * grid.cell_m)
     inside = gap.copy()
     inside[tuple(disk_cells(grid, centre, radius).T)] = True
     if trough.seen[inside].mean() < 0.5:
