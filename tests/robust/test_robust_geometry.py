@@ -545,6 +545,26 @@ def test_rim_keeps_its_diameter_under_depth_noise_of_several_millimetres(sigma_m
     np.testing.assert_allclose(circle[0].centre[:2], centre[:2], atol=0.003)
 
 
+@pytest.mark.parametrize("shape", ["circle", "square"])
+def test_raised_lid_whose_edge_the_sensor_blurs_keeps_its_size(shape):
+    """A lid 2 cm up whose edge is a ramp (a Gaussian blur of 4 mm: a matching window, mixed pixels): its rim is
+    the ramp's half height, not where the points fall 3 mm below its top (old code: -1.4 % and -1.5 %)."""
+    from scipy.special import erf
+
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(-0.7, 0.7, (2, 220_000))
+    if shape == "circle":
+        beyond, size = np.hypot(x - 0.02, y + 0.01) - 0.30, 0.30
+    else:
+        beyond, size = np.maximum(np.abs(x - 0.02), np.abs(y + 0.01)) - 0.28, 0.56
+    z = 0.01 * (1 - erf(beyond / (np.sqrt(2) * 0.004))) + rng.normal(0, 0.0015, x.size)
+    result = run_robust(cloud(x, y, z), CFG, z_up=True)
+    lid = [o for o in result.objects if o.type == "manhole_cover" and o.shape == shape]
+    assert lid, [(o.type, o.shape) for o in result.objects]
+    measured = lid[0].radius_m if shape == "circle" else lid[0].side_m
+    assert abs(measured / size - 1) < 0.005
+
+
 @pytest.mark.parametrize("seed", [0, 6])
 def test_slightly_raised_lid_seen_obliquely_keeps_its_diameter(seed):
     """Beyond the far rim of a lid 5 mm up, seen at 56 degrees, the gap is hidden and the frame lies within the

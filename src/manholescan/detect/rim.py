@@ -90,7 +90,7 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     near-flush lid the frame lies at the lid's level, and its points would count as lid), nor does one
     whose next bin with points is back on the lid (noise ended it on such a frame). The edge is then found
     from how many points lie on the lid's top surface (within ``top_m`` of its plane, above the gap's
-    walls) up to that bin (up to the last bin with lid points, where bins without any lie between: an
+    walls; a raised lid's down to half its step, at most ``tolerance_m``: a blurred edge's middle) up to that bin (up to the last bin with lid points, where bins without any lie between: an
     unseen gap, and the stop is the frame's wall beyond it, whose points pass through the lid's level),
     against their density in the first ``inner_bins`` bins, which lie on the lid:
     E = sqrt(a^2 + (b^2 - a^2) n / n_inner) for a wedge. Depth noise moves points both ways along the rim
@@ -113,11 +113,11 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     r = np.hypot(d[:, 0], d[:, 1])
     inside = (r >= circle.radius_m - band_m - inward_m) & (r <= circle.radius_m + band_m)
     near, near_xy, d, r = near[inside], near_xy[inside], d[inside], r[inside]
-    lid, deviation = _lid_points(points, near, near_xy, lid_height, r < circle.radius_m - inward_m - 0.008,
-                                 tolerance_m=tolerance_m, top_m=top_m, noise_sigmas=noise_sigmas,
-                                 road_step=road_step)
+    lid, on_top = _lid_points(points, near, near_xy, lid_height, r < circle.radius_m - inward_m - 0.008,
+                              tolerance_m=tolerance_m, top_m=top_m, noise_sigmas=noise_sigmas,
+                              road_step=road_step)
     sector = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
-    rows, edge_r = _lid_extents(r, sector, lid, deviation <= top_m, sectors,
+    rows, edge_r = _lid_extents(r, sector, lid, on_top, sectors,
                                 circle.radius_m - band_m - inward_m, circle.radius_m + band_m, bin_m=bin_m,
                                 stop_share=stop_share, inner_bins=inner_bins, skip=skip, wedge=True,
                                 shadowed=shadowed)
@@ -219,13 +219,13 @@ def refine_rectangle_on_points(points: PointHeights, grid: HeightGrid, lid_heigh
     inside = (beyond >= -band_m - inward_m) & (beyond <= band_m)
     near, beyond, strip = near[inside], beyond[inside], strip[inside]
     near_xy = points.xy(near)
-    lid, deviation = _lid_points(points, near, near_xy, lid_height, beyond < -inward_m - 0.008,
-                                 tolerance_m=tolerance_m, top_m=top_m, noise_sigmas=noise_sigmas,
-                                 road_step=road_step)
+    lid, on_top = _lid_points(points, near, near_xy, lid_height, beyond < -inward_m - 0.008,
+                              tolerance_m=tolerance_m, top_m=top_m, noise_sigmas=noise_sigmas,
+                              road_step=road_step)
     rim_xy, outward = strips.rim(), strips.normal[strips.side]
     skip = None if skip_at is None else skip_at(rim_xy, outward)
     shadowed = None if shadowed_at is None else shadowed_at(rim_xy, outward)
-    kept, edge = _lid_extents(beyond, strip, lid, deviation <= top_m, total,
+    kept, edge = _lid_extents(beyond, strip, lid, on_top, total,
                               -band_m - inward_m, band_m, bin_m=bin_m, stop_share=stop_share,
                               inner_bins=inner_bins, skip=skip, wedge=False, shadowed=shadowed)
     if len(kept) < total // 3:
@@ -248,7 +248,7 @@ def _points_of_cells(grid: HeightGrid, cells: np.ndarray) -> np.ndarray:
 
 def _lid_points(points: PointHeights, near: np.ndarray, near_xy: np.ndarray, lid_height, inner: np.ndarray, *,
                 tolerance_m: float, top_m: float, noise_sigmas: float, road_step) -> tuple[np.ndarray, np.ndarray]:
-    """Which points near a rim are the lid's, and their distance from its plane (see ``refine_circle_on_points``).
+    """Which points near a rim are the lid's, and which lie on its top surface (see ``refine_circle_on_points``).
 
     ``inner`` marks the points well inside the rim, whose scatter about the lid's plane widens the tolerance.
     """
@@ -261,13 +261,21 @@ def _lid_points(points: PointHeights, near: np.ndarray, near_xy: np.ndarray, lid
     if noise_sigmas > 0:
         tolerance_m = max(tolerance_m, noise_sigmas * lid_sigma)
     lid = deviation <= tolerance_m
+    on_top = deviation <= top_m
     if road_step is not None:
         # a point nearer the road's level than the lid's is not the lid's, where noise tells the two apart
         # (a lid 7 mm down seen at 57 deg: beyond its far rim the frame, within 1 cm, read 1.3 % large)
         step = road_step(near_xy)
         apart = np.abs(step) >= max(2.0 * top_m, noise_sigmas * lid_sigma)
-        lid &= ~apart | (np.where(step > 0, signed, -signed) <= np.minimum(tolerance_m, 0.5 * np.abs(step)))
-    return lid, deviation
+        towards = np.where(step > 0, signed, -signed)  # how far towards the road's level
+        within = towards <= np.minimum(tolerance_m, 0.5 * np.abs(step))
+        lid &= ~apart | within
+        # a raised lid's edge that the sensor blurs into a ramp down to the road (its matching window, mixed
+        # pixels) lies at the ramp's half height: its top is counted down to there, at most the lid's
+        # tolerance (below it the gap's walls). Only 3 mm down, a blurred rim read 0.6-1.5 % small on the
+        # generalisation sets. A sunk lid's side towards the road's level (up) is its frame's wall, left out.
+        on_top |= apart & within & (towards > 0) & (step < 0)
+    return lid, on_top
 
 
 def _lid_extents(r: np.ndarray, sector: np.ndarray, lid: np.ndarray, on_top_point: np.ndarray, sectors: int,
