@@ -90,7 +90,8 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     near-flush lid the frame lies at the lid's level, and its points would count as lid), nor does one
     whose next bin with points is back on the lid (noise ended it on such a frame). The edge is then found
     from how many points lie on the lid's top surface (within ``top_m`` of its plane, above the gap's
-    walls; a raised lid's down to half its step, at most ``tolerance_m``: a blurred edge's middle) up to that bin (up to the last bin with lid points, where bins without any lie between: an
+    walls; a raised lid's down to half its step, at most ``tolerance_m``: a blurred edge's middle) up to
+    that bin (up to the last bin with lid points, where bins without any lie between: an
     unseen gap, and the stop is the frame's wall beyond it, whose points pass through the lid's level),
     against their density in the first ``inner_bins`` bins, which lie on the lid:
     E = sqrt(a^2 + (b^2 - a^2) n / n_inner) for a wedge. Depth noise moves points both ways along the rim
