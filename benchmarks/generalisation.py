@@ -2,7 +2,7 @@
 
     PYTHONPATH=src python benchmarks/generalisation.py [--n 150] [--seed 7] [--paper-every 3]
         [--work benchmarks/.work/generalisation] [--out benchmarks/GENERALISATION.md]
-        [--ablate scene_0003 scene_0010 ...] [--reuse]
+        [--ablate scene_0003 scene_0010 ...] [--without radial ...] [--reuse]
 
 The standard benchmark (``paper_benchmark.py``) scores the methods on the project's own simulator, on
 which ``robust`` was developed. This script simulates a seeded set (default 150 scenes, seed 7) that
@@ -19,7 +19,10 @@ The truth is the simulator's own (``Scene.truth``), written with ``simulate.data
 ``manholescan.evaluate`` scores it. ``robust`` runs on every scene, ``paper`` on every
 ``--paper-every``-th (it takes 1-5 s per scan), both with the project's batch runner and one worker.
 ``--ablate`` re-renders the named scenes once per noise effect with that effect switched off (same
-scene, same seeds otherwise) and runs ``robust`` on each, to tell which effect causes which failure.
+scene, same seeds otherwise) and runs ``robust`` on each, to tell which effect causes which failure;
+``--without EFFECT ...`` does so for the whole set, one effect at a time, and prints the side-by-side
+figures and the cover geometry beside the set as it is (how much of the error each effect makes; about
+1.5 min per effect).
 
 Run time on the project's 2-core machine with one worker: simulating 150 scenes about 1.5 min,
 robust about 15 s, paper on 50 scenes about 3-4 min, an ablation of 10 scenes about 1 min. The
@@ -544,6 +547,32 @@ def ablate(names: list[str], seed: int, work: Path) -> list[str]:
     return lines
 
 
+def without(effects: list[str], n: int, seed: int, work: Path) -> list[str]:
+    """The whole set re-rendered once per named effect switched off, run with robust: the side-by-side
+    table and the cover geometry beside the set as it is (how much of the error each effect makes)."""
+    from manholescan.evaluate import compare_markdown
+
+    unknown = [e for e in effects if e not in EFFECTS]
+    if unknown:
+        raise SystemExit(f"generalisation.py: error: unknown effect(s) {', '.join(unknown)}; "
+                         f"choose from {', '.join(EFFECTS)}")
+    truth, _ = ensure_set(work / "scenes", n, seed)
+    runs = {"as set": run_method(truth, work / "robust", "robust", reuse=True)}
+    truths = {"as set": truth}
+    setups = [scene_setup(i, seed)[1:] for i in range(n)]
+    for effect in effects:
+        folder = work / f"without_{effect}"
+        items = [(i, sc, replace(cam, noise=replace(cam.noise, **EFFECTS[effect])), s)
+                 for i, (cam, sc, s) in enumerate(setups)]
+        truths[f"no {effect}"] = write_scenes(folder / "scenes", items)
+        runs[f"no {effect}"] = run_method(truths[f"no {effect}"], folder / "robust", "robust", reuse=False)
+        print(f"without {effect}: done", file=sys.stderr)
+    lines = [compare_markdown({k: r.evaluation for k, r in runs.items()}, paper=False), ""]
+    for label, run in runs.items():
+        lines += [f"Cover geometry, {label}:", "", *geometry_table(run, truths[label]), ""]
+    return lines
+
+
 def _nth(k: int) -> str:
     return f"{k}{'st' if k % 10 == 1 and k != 11 else 'nd' if k % 10 == 2 and k != 12 else 'rd' if k % 10 == 3 and k != 13 else 'th'}"
 
@@ -607,10 +636,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reuse", action="store_true", help="score existing results.csv files again")
     parser.add_argument("--ablate", nargs="*", default=None, metavar="SCENE",
                         help="only re-render these scenes with one effect off at a time; print the table")
+    parser.add_argument("--without", nargs="+", default=None, metavar="EFFECT",
+                        help=f"re-render the whole set with each effect off ({', '.join(EFFECTS)}), run robust, "
+                             "and print the figures beside the set as it is")
     args = parser.parse_args(argv)
 
     if args.ablate:
         print("\n".join(ablate(args.ablate, args.seed, args.work)))
+        return 0
+    if args.without:
+        print("\n".join(without(args.without, args.n, args.seed, args.work)))
         return 0
 
     from manholescan import __version__

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from manholescan.benchmark import circle_errors, geometry_markdown
 
 TRUTH = ("scene,file,anomaly_type,partial,cover_cx_m,cover_cy_m,cover_cz_m,radius_m\n"
@@ -119,3 +121,15 @@ def test_uncertainty_coverage_splits_full_and_partial_covers(tmp_path):
     for name in "bc":
         (tmp_path / f"{name}.json").write_text((tmp_path / "a.json").read_text())
     assert uncertainty_markdown(tmp_path / "results.csv", tmp_path / "truth.csv") == []  # the paper's reports
+
+
+def test_generalisation_without_an_effect_renders_the_whole_set_again(tmp_path, generalisation):
+    """--without re-renders every scene with the effect off and prints its figures beside the set as it is."""
+    lines = generalisation.without(["radial"], 3, 7, tmp_path)
+    table = "\n".join(lines)
+    assert "| metric | as set | no radial |" in table
+    assert "Cover geometry, no radial:" in table
+    truth = (tmp_path / "without_radial" / "scenes" / "truth.csv").read_text().splitlines()
+    assert len(truth) == 1 + 3 and truth[1:] == (tmp_path / "scenes" / "truth.csv").read_text().splitlines()[1:]
+    with pytest.raises(SystemExit, match="unknown effect"):
+        generalisation.without(["blur"], 3, 7, tmp_path)
