@@ -557,7 +557,8 @@ def without(effects: list[str], n: int, seed: int, work: Path) -> list[str]:
         raise SystemExit(f"generalisation.py: error: unknown effect(s) {', '.join(unknown)}; "
                          f"choose from {', '.join(EFFECTS)}")
     truth, _ = ensure_set(work / "scenes", n, seed)
-    runs = {"as set": run_method(truth, work / "robust", "robust", reuse=True)}
+    # the set as it is, run again with this code (work/robust may hold an earlier code's results)
+    runs = {"as set": run_method(truth, work / "without_none" / "robust", "robust", reuse=False)}
     truths = {"as set": truth}
     setups = [scene_setup(i, seed)[1:] for i in range(n)]
     for effect in effects:
