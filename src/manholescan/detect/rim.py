@@ -109,15 +109,16 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     if len(cells) == 0:
         return circle
     near = _points_of_cells(grid, cells)
+    # by column (a boolean mask of 1-D arrays costs less than one of (K, 2) rows)
+    dx, dy = points.x[near] - circle.centre[0], points.y[near] - circle.centre[1]
+    r = np.hypot(dx, dy)
+    inside = np.flatnonzero((r >= circle.radius_m - band_m - inward_m) & (r <= circle.radius_m + band_m))
+    near, dx, dy, r = near[inside], dx[inside], dy[inside], r[inside]
     near_xy = points.xy(near)
-    d = near_xy - circle.centre
-    r = np.hypot(d[:, 0], d[:, 1])
-    inside = (r >= circle.radius_m - band_m - inward_m) & (r <= circle.radius_m + band_m)
-    near, near_xy, d, r = near[inside], near_xy[inside], d[inside], r[inside]
     lid, on_top = _lid_points(points, near, near_xy, lid_height, r < circle.radius_m - inward_m - 0.008,
                               tolerance_m=tolerance_m, top_m=top_m, noise_sigmas=noise_sigmas,
                               road_step=road_step)
-    sector = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
+    sector = ((np.arctan2(dy, dx) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
     rows, edge_r = _lid_extents(r, sector, lid, on_top, sectors,
                                 circle.radius_m - band_m - inward_m, circle.radius_m + band_m, bin_m=bin_m,
                                 stop_share=stop_share, inner_bins=inner_bins, skip=skip, wedge=True,
