@@ -442,15 +442,29 @@ class TroughMap:
     seen: np.ndarray
 
 
-def trough_map(grid: HeightGrid, height: np.ndarray, cfg: Config) -> TroughMap:
+@dataclass(frozen=True)
+class ViewEdge:
+    """The seen area (``valid`` with its holes filled) and each cell's distance, in cells, to the nearest cell
+    outside it (beyond the map counts as outside): what ``border_band`` and ``trough_map`` both read."""
+
+    seen: np.ndarray
+    distance: np.ndarray
+
+
+def view_edge(grid: HeightGrid) -> ViewEdge:
+    """The seen area of the map and each cell's distance to its edge (one distance transform)."""
+    seen = fill_holes(grid.valid)
+    return ViewEdge(seen, ndimage.distance_transform_edt(np.pad(seen, 1))[1:-1, 1:-1])
+
+
+def trough_map(grid: HeightGrid, height: np.ndarray, cfg: Config, edge: ViewEdge | None = None) -> TroughMap:
     """The map the searches for a lid by its gap's trough read (``_cover_from_gap_ring``, ``_cover_from_trough_ring``)."""
     window = _smooth_window(grid, cfg)
-    seen = fill_holes(grid.valid)
+    edge = view_edge(grid) if edge is None else edge
     # not within a square's width of the view's edge: the view's edge is no trough (the erosion by a disk
     # of that radius, from the distance to the nearest cell not seen, at a third of its cost)
-    inner = ndimage.distance_transform_edt(np.pad(seen, 1))[1:-1, 1:-1] > window
-    below, judged = trough_depth(height, grid.valid, inner, window)
-    return TroughMap(below, judged, seen)
+    below, judged = trough_depth(height, grid.valid, edge.distance > window, window)
+    return TroughMap(below, judged, edge.seen)
 
 
 def cells_near_circle(grid: HeightGrid, mask: np.ndarray, centre: np.ndarray, radius_m: float,
@@ -894,11 +908,10 @@ def _cover_on_the_smoothed_map(grid: HeightGrid, height: np.ndarray, band: np.nd
     return _cover_under_the_noise(grid, smooth, low, blurred, points, blur_cells=window)
 
 
-def border_band(grid: HeightGrid) -> np.ndarray:
+def border_band(grid: HeightGrid, edge: ViewEdge | None = None) -> np.ndarray:
     """The seen cells within 8 cm of the edge of the view (all seen cells when that is under 50)."""
-    seen = fill_holes(grid.valid)
-    inside = ndimage.distance_transform_edt(np.pad(seen, 1))[1:-1, 1:-1] * grid.cell_m
-    band = grid.valid & (inside <= 0.08)
+    edge = view_edge(grid) if edge is None else edge
+    band = grid.valid & (edge.distance * grid.cell_m <= 0.08)
     return band if np.count_nonzero(band) >= 50 else grid.valid
 
 
@@ -992,7 +1005,8 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
     counts["cells"] = int(grid.valid.sum())
     with watch.stage("regions"):
         height = grid.mean.copy()
-        band = border_band(grid)
+        edge = view_edge(grid)
+        band = border_band(grid, edge)
         global_road, noise = border_road(grid, height, band, cfg, rng, around_lid=around_lid)
         if global_road is not None:
             height[grid.valid] -= global_road.at(grid.centres(np.argwhere(grid.valid)))
@@ -1046,7 +1060,7 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
         if not any(r.obj.type == "manhole_cover" for r in regions):
             flush = _cover_from_gap_walls(grid, height, h, near, big, cfg, points)
             if flush is None and ring_may_propose:
-                trough = trough_map(grid, height, cfg)
+                trough = trough_map(grid, height, cfg, edge)
                 flush = _cover_from_gap_ring(grid, height, big, cfg, points, trough)
             if flush is not None:
                 regions = _with_cover(regions, flush)
@@ -1058,7 +1072,7 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
                 regions = _with_cover(regions, below)
         if ring_may_propose and not any(r.obj.type == "manhole_cover" for r in regions):
             # last: a gap that hardly a cell shows, found by its depth summed along the ring
-            trough = trough_map(grid, height, cfg) if trough is None else trough
+            trough = trough_map(grid, height, cfg, edge) if trough is None else trough
             faint = _cover_from_trough_ring(grid, height, big, cfg, points, trough)
             if faint is not None:
                 regions = _with_cover(regions, faint)
