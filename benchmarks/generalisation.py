@@ -515,6 +515,14 @@ EFFECTS: dict[str, dict] = {
 }
 
 
+def rendered_and_run(setups: dict, change: dict, folder: Path):
+    """The scenes ``setups`` ({index: (camera, scene, noise seed)}) rendered with the noise fields ``change``
+    into ``folder``/scenes and run with robust into ``folder``/robust: (truth.csv, the run)."""
+    items = [(i, sc, replace(cam, noise=replace(cam.noise, **change)), s) for i, (cam, sc, s) in setups.items()]
+    truth = write_scenes(folder / "scenes", items)
+    return truth, run_method(truth, folder / "robust", "robust", reuse=False)
+
+
 def ablate(names: list[str], seed: int, work: Path) -> list[str]:
     """Re-render ``names`` once per effect switched off and run robust; a markdown table of the outcomes."""
     from manholescan.evaluate import load_csv
@@ -524,11 +532,7 @@ def ablate(names: list[str], seed: int, work: Path) -> list[str]:
     variants = {"as set": {}, **{f"no {k}": v for k, v in EFFECTS.items()}}
     cells: dict[str, dict[str, str]] = {n: {} for n in names}
     for label, change in variants.items():
-        folder = work / "ablation" / label.replace(" ", "_")
-        items = [(i, sc, replace(cam, noise=replace(cam.noise, **change)), s)
-                 for i, (cam, sc, s) in setups.items()]
-        truth = write_scenes(folder / "scenes", items)
-        run = run_method(truth, folder / "robust", "robust", reuse=False)
+        truth, run = rendered_and_run(setups, change, work / "ablation" / label.replace(" ", "_"))
         geo = centre_errors(run, truth)
         t = {row["file"]: row for row in load_csv(truth)}
         for s in run.evaluation.scores:
@@ -560,13 +564,10 @@ def without(effects: list[str], n: int, seed: int, work: Path) -> list[str]:
     # the set as it is, run again with this code (work/robust may hold an earlier code's results)
     runs = {"as set": run_method(truth, work / "without_none" / "robust", "robust", reuse=False)}
     truths = {"as set": truth}
-    setups = [scene_setup(i, seed)[1:] for i in range(n)]
+    setups = {i: scene_setup(i, seed)[1:] for i in range(n)}
     for effect in effects:
-        folder = work / f"without_{effect}"
-        items = [(i, sc, replace(cam, noise=replace(cam.noise, **EFFECTS[effect])), s)
-                 for i, (cam, sc, s) in enumerate(setups)]
-        truths[f"no {effect}"] = write_scenes(folder / "scenes", items)
-        runs[f"no {effect}"] = run_method(truths[f"no {effect}"], folder / "robust", "robust", reuse=False)
+        truths[f"no {effect}"], runs[f"no {effect}"] = rendered_and_run(setups, EFFECTS[effect],
+                                                                          work / f"without_{effect}")
         print(f"without {effect}: done", file=sys.stderr)
     lines = [compare_markdown({k: r.evaluation for k, r in runs.items()}, paper=False), ""]
     for label, run in runs.items():

@@ -457,10 +457,9 @@ def view_edge(grid: HeightGrid) -> ViewEdge:
     return ViewEdge(seen, ndimage.distance_transform_edt(np.pad(seen, 1))[1:-1, 1:-1])
 
 
-def trough_map(grid: HeightGrid, height: np.ndarray, cfg: Config, edge: ViewEdge | None = None) -> TroughMap:
+def trough_map(grid: HeightGrid, height: np.ndarray, cfg: Config, edge: ViewEdge) -> TroughMap:
     """The map the searches for a lid by its gap's trough read (``_cover_from_gap_ring``, ``_cover_from_trough_ring``)."""
     window = _smooth_window(grid, cfg)
-    edge = view_edge(grid) if edge is None else edge
     # not within a square's width of the view's edge: the view's edge is no trough (the erosion by a disk
     # of that radius, from the distance to the nearest cell not seen, at a third of its cost)
     below, judged = trough_depth(height, grid.valid, edge.distance > window, window)
@@ -908,9 +907,8 @@ def _cover_on_the_smoothed_map(grid: HeightGrid, height: np.ndarray, band: np.nd
     return _cover_under_the_noise(grid, smooth, low, blurred, points, blur_cells=window)
 
 
-def border_band(grid: HeightGrid, edge: ViewEdge | None = None) -> np.ndarray:
+def border_band(grid: HeightGrid, edge: ViewEdge) -> np.ndarray:
     """The seen cells within 8 cm of the edge of the view (all seen cells when that is under 50)."""
-    edge = view_edge(grid) if edge is None else edge
     band = grid.valid & (edge.distance * grid.cell_m <= 0.08)
     return band if np.count_nonzero(band) >= 50 else grid.valid
 
