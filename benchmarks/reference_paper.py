@@ -9,8 +9,8 @@ This is ``manholescan.methods.paper.run_paper`` with three stages swapped for th
   millions of neighbour indices: it can take seconds and gigabytes per frame;
 * the median filter as first written: scipy's default k-d tree, one (N, k, 3) gather of the neighbours
   and a sort, instead of per-axis gathers into one buffer on a tree built for these queries;
-* the radius filter as first written: the size of each point's whole ball (``query_ball_point``),
-  instead of a bounded (min_neighbours + 1)-nearest query.
+* the radius filter as first written: the size of each point's whole ball (``query_ball_point``) of
+  the points the statistical filter keeps, instead of reading the statistical filter's neighbour lists.
 
 Everything else (voxel grid, statistical filter, RANSAC, small clusters, sector fit, decision) is
 ``run_paper`` itself. ``benchmarks/bench_frame.py`` runs it beside ``--method paper`` to measure the

@@ -5,7 +5,14 @@ import pytest
 from scipy.spatial import cKDTree
 
 from manholescan.errors import InputError
-from manholescan.filters import median_filter, radius_outlier_mask, statistical_outlier_mask, voxel_downsample
+from manholescan.filters import (
+    median_filter,
+    radius_outlier_mask,
+    radius_outlier_mask_after,
+    statistical_outlier_mask,
+    statistical_outlier_scan,
+    voxel_downsample,
+)
 
 
 def grid_plane(spacing=0.002, size=0.4, noise=0.0, seed=0):
@@ -83,6 +90,30 @@ def test_radius_filter_counts_a_neighbour_exactly_at_the_radius():
     keep = radius_outlier_mask(pts, radius_m=0.25, min_neighbours=1)
     assert keep.tolist() == [True, True, False]
     assert not radius_outlier_mask(pts[:1], radius_m=0.25, min_neighbours=1).any()  # fewer points than needed
+
+
+@pytest.mark.parametrize("dropped", [0.0, 0.3, 0.6])
+def test_radius_filter_after_the_statistical_scan_equals_the_two_filters_run_apart(dropped):
+    # besides the statistical filter's own mask, masks with 30 % and 60 % of the points dropped at random:
+    # then many kept points have a full list within the radius but too few of it kept, and are asked again
+    rng = np.random.default_rng(5)
+    pts = np.r_[grid_plane(spacing=0.005, size=0.3, noise=0.002), rng.uniform(0, 0.3, (300, 3)),
+                rng.normal(0.15, 0.004, (40, 3))]
+    keep, near = statistical_outlier_scan(pts, k=20, multiplier=1.817, radius_m=0.015)
+    np.testing.assert_array_equal(keep, statistical_outlier_mask(pts, k=20, multiplier=1.817))
+    assert 0 < (~keep).sum() < 400
+    keep &= rng.random(len(pts)) >= dropped
+    kept = np.flatnonzero(keep)
+    asked_again, passed = 0, 0
+    for minimum in (1, 6, 12, 25):  # 25: more than the 21 nearest the scan holds, all asked again
+        apart = np.zeros(len(pts), dtype=bool)
+        apart[kept] = radius_outlier_mask(pts[kept], radius_m=0.015, min_neighbours=minimum)
+        np.testing.assert_array_equal(radius_outlier_mask_after(pts, keep, near, min_neighbours=minimum), apart)
+        counted = np.count_nonzero(near.within & keep[near.index], axis=1)
+        asked_again += np.count_nonzero(keep & near.within[:, -1] & (counted < minimum + 1))
+        passed += apart.sum()
+    assert 0 < passed < 4 * len(kept)
+    assert asked_again > (1000 if dropped else 0)
 
 
 def test_median_filter_over_several_blocks_matches_brute_force():

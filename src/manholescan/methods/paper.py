@@ -8,7 +8,13 @@ from .. import labels as L
 from ..config import Config
 from ..errors import InputError
 from ..detect import rim_points_mask, sector_fit
-from ..filters import median_filter, radius_outlier_mask, statistical_outlier_mask, voxel_downsample
+from ..filters import (
+    median_filter,
+    radius_outlier_mask_after,
+    statistical_outlier_mask,
+    statistical_outlier_scan,
+    voxel_downsample,
+)
 from ..measure import extreme_height_m
 from ..segment import dbscan, orient_up, plane_frame, ransac_plane, small_cluster_mask, to_plane_frame
 from ..segment.plane import require_road
@@ -49,12 +55,14 @@ def decide(structure_height_m: float, clusters: list[FoundObject], cfg: Config) 
 
 
 def run_paper(points: np.ndarray, cfg: Config, *, z_up: bool = False, clusterer=dbscan, median=median_filter,
-              radius=radius_outlier_mask) -> MethodResult:
+              radius=None) -> MethodResult:
     """Run the paper's pipeline on an (N, 3) cloud in metres (recentred); raises InputError on unusable input.
 
-    ``clusterer(points, eps_m=, min_points=)``, ``median(points, radius_m)`` and ``radius(points,
-    radius_m=, min_neighbours=)`` are the DBSCAN, median and radius filter used
-    (benchmarks/reference_paper.py passes straightforward versions, to measure ours against them).
+    ``clusterer(points, eps_m=, min_points=)`` and ``median(points, radius_m)`` are the DBSCAN and median
+    filter used; ``radius(points, radius_m=, min_neighbours=)``, when given, is the radius filter, run on the
+    points the statistical filter keeps (by default it reads the statistical filter's neighbourhoods instead
+    of a query of its own). benchmarks/reference_paper.py passes straightforward versions, to measure ours
+    against them.
     """
     watch, counts = Stopwatch(), {"input": len(points)}
     rng = np.random.default_rng(cfg.seed)
@@ -65,13 +73,21 @@ def run_paper(points: np.ndarray, cfg: Config, *, z_up: bool = False, clusterer=
         pts = median(pts, cfg.median_radius_m)
     label = np.full(len(pts), L.UNCLASSIFIED, dtype=np.uint8)
     with watch.stage("statistical"):
-        keep = statistical_outlier_mask(pts, k=cfg.sor_k, multiplier=cfg.sor_multiplier)
+        if radius is None:
+            keep, near = statistical_outlier_scan(
+                pts, k=cfg.sor_k, multiplier=cfg.sor_multiplier, radius_m=cfg.radius_filter_radius_m
+            )
+        else:
+            keep = statistical_outlier_mask(pts, k=cfg.sor_k, multiplier=cfg.sor_multiplier)
     counts["statistical"] = int(keep.sum())
     with watch.stage("radius"):
-        kept = np.flatnonzero(keep)
-        keep[kept] = radius(
-            pts[kept], radius_m=cfg.radius_filter_radius_m, min_neighbours=cfg.radius_filter_min_neighbours
-        )
+        if radius is None:
+            keep = radius_outlier_mask_after(pts, keep, near, min_neighbours=cfg.radius_filter_min_neighbours)
+        else:
+            kept = np.flatnonzero(keep)
+            keep[kept] = radius(
+                pts[kept], radius_m=cfg.radius_filter_radius_m, min_neighbours=cfg.radius_filter_min_neighbours
+            )
     counts["radius"] = int(keep.sum())
     label[~keep] = L.LOW_NOISE
     kept = np.flatnonzero(keep)
