@@ -74,6 +74,8 @@ class Config:
     robust_ring_inner_m: float = 0.10
     robust_ring_outer_m: float = 0.35
     robust_min_ring_coverage_deg: float = 60.0
+    robust_ring_sectors: int = 24
+    robust_ring_max_weight: float = 4.0
     robust_lid_tolerance_m: float = 0.006
     robust_circle_max_rms_fraction: float = 0.04
     robust_min_rim_coverage_deg: float = 120.0
@@ -148,7 +150,7 @@ def _check(cfg: Config) -> Config:
         "robust_plane_sample_points", "robust_plane_threshold_m", "robust_plane_iterations", "robust_cell_m",
         "robust_min_points_per_cell",
         "robust_max_height_m", "robust_object_threshold_m", "robust_lid_floor_m", "robust_min_object_area_m2",
-        "robust_ring_outer_m",
+        "robust_ring_outer_m", "robust_ring_sectors",
         "robust_lid_tolerance_m", "robust_circle_max_rms_fraction", "square_side_max_m", "robust_rim_top_m",
         "robust_gap_sigmas", "robust_noise_sigmas", "robust_other_sigmas", "robust_kerb_min_m", "robust_kerb_max_m",
         "robust_smooth_m", "robust_smooth_circle_rms_fraction", "robust_ring_block_m", "robust_trough_ring_sigmas",
@@ -161,6 +163,8 @@ def _check(cfg: Config) -> Config:
             raise ConfigError(f"{name} must not be negative, got {getattr(cfg, name)}")
     if not 0 <= cfg.min_road_fraction <= 1:
         raise ConfigError(f"min_road_fraction must be in [0, 1], got {cfg.min_road_fraction}")
+    if cfg.robust_ring_max_weight < 1:
+        raise ConfigError(f"robust_ring_max_weight must be at least 1, got {cfg.robust_ring_max_weight}")
     if cfg.robust_noise_side_ratio < 1:
         raise ConfigError(f"robust_noise_side_ratio must be at least 1, got {cfg.robust_noise_side_ratio}")
     if not 0 <= cfg.robust_min_ring_coverage_deg <= 360:

@@ -229,9 +229,12 @@ def test_near_flush_lid_seen_from_above_is_found_by_its_gap_walls(seed, monkeypa
     faint = run_robust(points, no_walls)
     assert faint.anomaly_type == "manhole_cover"
     assert abs(faint.height_m - truth["true_height_cm"] / 100) < 0.0015
-    # its circle is the trough's: the gap's (seeds 0, 2: radius 0.330) or the frame's outer edge (seed 1: 0.400)
+    # its circle is the trough's: the gap's (seeds 0, 2: radius 0.330) or the frame's outer edge (seed 1: 0.400);
+    # either way its centre is within 1 cm of the lid's (seed 1: 9.9 mm)
     found = next(o for o in faint.objects if o.type == "manhole_cover")
-    assert np.hypot(*(found.centre[:2] - cover.centre[:2])) < 0.01
+    lid_centre = np.array([truth["cover_cx_m"], truth["cover_cy_m"], truth["cover_cz_m"]])
+    assert np.hypot(*(found.centre[:2] - (faint.rotation @ lid_centre + faint.translation)[:2])) < 0.01
+    assert np.hypot(*(cover.centre[:2] - (result.rotation @ lid_centre + result.translation)[:2])) < 0.002
     monkeypatch.setattr(robust, "_cover_from_trough_ring", lambda *args, **kwargs: None)
     assert run_robust(points, no_walls).anomaly_type != "manhole_cover"
 

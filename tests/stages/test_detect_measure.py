@@ -165,3 +165,39 @@ def test_fit_height_plane_matches_a_weighted_least_squares_solve():
     sw = np.sqrt(weight)
     expected = np.linalg.lstsq(np.c_[xy, np.ones(400)] * sw[:, None], h * sw, rcond=None)[0]
     assert np.allclose(plane.coef, expected, atol=1e-12)
+
+
+def test_angular_weights_give_each_sector_round_the_centre_the_same_total():
+    from manholescan.measure.planes import angular_weights
+
+    rng = np.random.default_rng(2)
+    angle = np.r_[rng.uniform(-np.pi, 0, 3000), rng.uniform(0, np.pi, 1000), rng.uniform(0.1, 0.2, 10)]
+    xy = 0.3 * np.c_[np.cos(angle), np.sin(angle)] + [1.0, 2.0]
+    weight = angular_weights(xy, np.array([1.0, 2.0]), sectors=24, max_weight=4.0)
+    sector = ((np.arctan2(xy[:, 1] - 2.0, xy[:, 0] - 1.0) + np.pi) / (2 * np.pi) * 24).astype(int) % 24
+    totals = np.bincount(sector, weight, 24)
+    assert totals.std() / totals.mean() < 0.05  # a sector with three times the points counts the same
+    assert weight.max() <= 4.0 and weight.min() < 1.0 < weight[3000:4000].min()
+    assert len(angular_weights(np.zeros((0, 2)), np.zeros(2), sectors=24, max_weight=4.0)) == 0
+
+
+def test_a_ring_of_road_cut_on_one_side_gives_the_plane_of_the_whole_ring():
+    # a road bowed across x (h = 0.05 x^2: 2 mm at 20 cm), a ring of 1 cm cells 10-35 cm out of which the
+    # view keeps only the inner 5 cm on the +x side: counted cell by cell the plane leans towards the
+    # sides seen whole; counted by direction it comes near the plane of the whole ring (within a sector
+    # only the radii seen count: 1.6 mm off -> 1.0 mm)
+    from manholescan.measure.planes import angular_weights, fit_height_plane
+
+    g = np.arange(-0.35, 0.355, 0.01)
+    x, y = (a.ravel() for a in np.meshgrid(g, g))
+    r = np.hypot(x, y)
+    ring = (r >= 0.10) & (r <= 0.35)
+    seen = ring & ~((x > 0.05) & (r > 0.15))
+    h = 0.05 * x**2
+    whole = fit_height_plane(np.c_[x, y][ring], h[ring], np.ones(ring.sum()), rounds=0, centre=np.zeros(2))
+    xy = np.c_[x, y][seen]
+    plain = fit_height_plane(xy, h[seen], np.ones(len(xy)), rounds=0, centre=np.zeros(2))
+    weight = angular_weights(xy, np.zeros(2), sectors=24, max_weight=4.0)
+    balanced = fit_height_plane(xy, h[seen], weight, rounds=0, centre=np.zeros(2))
+    plain_off, balanced_off = abs(plain.coef[2] - whole.coef[2]), abs(balanced.coef[2] - whole.coef[2])
+    assert balanced_off < 0.75 * plain_off, (plain_off, balanced_off)

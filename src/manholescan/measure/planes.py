@@ -126,3 +126,20 @@ def split_slope_spread(xy: np.ndarray, h: np.ndarray, *, centre: np.ndarray, min
     if planes[0] is None or planes[1] is None:
         return 0.0
     return 0.5 * float(np.hypot(*(planes[0].gradient - planes[1].gradient)))
+
+
+def angular_weights(xy: np.ndarray, centre: np.ndarray, *, sectors: int, max_weight: float) -> np.ndarray:
+    """Per point, a weight that gives each angular sector round ``centre`` holding points the same total.
+
+    A point's weight is the mean count of the sectors holding points over its own sector's count, at most
+    ``max_weight``: a ring of road cut by the view's edge, or seen farther out on one side than on another,
+    then counts each direction round the centre alike, as a ring of road all round it does.
+    """
+    xy = np.asarray(xy, dtype=np.float64)
+    if len(xy) == 0:
+        return np.ones(0)
+    angle = np.arctan2(xy[:, 1] - centre[1], xy[:, 0] - centre[0])
+    sector = ((angle + np.pi) * (sectors / (2 * np.pi))).astype(np.int64) % sectors
+    count = np.bincount(sector, minlength=sectors).astype(np.float64)
+    return np.minimum(count[count > 0].mean() / count[sector], max_weight)
+

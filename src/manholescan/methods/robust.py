@@ -25,7 +25,7 @@ from ..detect.ring import (RingVote, block_any, outline_distance, refine_trough_
                            strongest_square, strongest_trough_ring)
 from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.height import top_level
-from ..measure.planes import LocalPlane, fit_height_plane, split_slope_spread
+from ..measure.planes import LocalPlane, angular_weights, fit_height_plane, split_slope_spread
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
 from ..segment.cells import (EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, hull_share,
                              label_sizes, seen_near, span_m)
@@ -149,7 +149,9 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     ring_xy = grid.centres(ring_ij)
     ring_coverage = rim_coverage_deg(ring_xy, centre)
     if len(ring_ij) >= 20 and ring_coverage >= cfg.robust_min_ring_coverage_deg:
-        road = fit_height_plane(ring_xy, height[tuple(ring_ij.T)], np.ones(len(ring_ij)), centre=centre)
+        weight = angular_weights(ring_xy, centre, sectors=cfg.robust_ring_sectors,
+                                 max_weight=cfg.robust_ring_max_weight)
+        road = fit_height_plane(ring_xy, height[tuple(ring_ij.T)], weight, centre=centre)
     reach_m = float(np.sqrt(filled.sum() / np.pi)) * cell
     if road is None or road.slope_error * reach_m > cfg.robust_lid_tolerance_m:
         # no road beyond the frame in view, or only a patch of it on one side, or one that fixes no tilt
