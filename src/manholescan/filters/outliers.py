@@ -59,7 +59,7 @@ def radius_outlier_mask(points: np.ndarray, *, radius_m: float, min_neighbours: 
     counting the whole ball, without visiting the rest of it.
     """
     pts = check_points(points)
-    if len(pts) == 0 or len(pts) < min_neighbours + 1:
+    if len(pts) < min_neighbours + 1:  # too few points for any to pass (the empty cloud too)
         return np.zeros(len(pts), dtype=bool)
     return _enough_within(kd_tree(pts), pts, radius_m, min_neighbours)
 

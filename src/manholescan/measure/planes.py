@@ -142,4 +142,3 @@ def angular_weights(xy: np.ndarray, centre: np.ndarray, *, sectors: int, max_wei
     sector = ((angle + np.pi) * (sectors / (2 * np.pi))).astype(np.int64) % sectors
     count = np.bincount(sector, minlength=sectors).astype(np.float64)
     return np.minimum(count[count > 0].mean() / count[sector], max_weight)
-
