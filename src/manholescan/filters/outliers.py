@@ -27,7 +27,7 @@ def statistical_outlier_mask(points: np.ndarray, *, k: int = 20, multiplier: flo
     PCL's StatisticalOutlierRemoval; only unusually isolated points (the upper tail) are outliers.
     Cost: one (k+1)-nearest query.
     """
-    return statistical_outlier_scan(points, k=k, multiplier=multiplier, radius_m=0.0)[0]
+    return _statistical_scan(points, k, multiplier, None)[0]
 
 
 def statistical_outlier_scan(
@@ -38,17 +38,24 @@ def statistical_outlier_scan(
     The neighbourhoods let ``radius_outlier_mask_after`` run the radius filter (3.2.4) without a query of
     its own. Cost: one (k+1)-nearest query; memory (N, k+1) indices and flags.
     """
+    return _statistical_scan(points, k, multiplier, radius_m)
+
+
+def _statistical_scan(points: np.ndarray, k: int, multiplier: float, radius_m: float | None):
+    """The statistical filter's keep-mask and, when ``radius_m`` is given, the neighbourhoods it read (else None)."""
     pts = check_points(points, minimum=k + 1, stage="statistical filter")
     mean_distance = np.empty(len(pts))
-    index = np.empty((len(pts), k + 1), dtype=np.int32 if len(pts) < 2**31 else np.int64)
-    within = np.empty((len(pts), k + 1), dtype=bool)
+    lists = radius_m is not None
+    index = np.empty((len(pts), k + 1) if lists else (0, 0), dtype=np.int32 if len(pts) < 2**31 else np.int64)
+    within = np.empty(index.shape, dtype=bool)
     for start, dist, idx in nearest_in_blocks(kd_tree(pts), pts, k + 1):
         stop = start + len(dist)
         mean_distance[start:stop] = dist[:, 1:].mean(axis=1)
-        index[start:stop] = idx
-        np.less_equal(dist, radius_m, out=within[start:stop])
+        if lists:
+            index[start:stop] = idx
+            np.less_equal(dist, radius_m, out=within[start:stop])
     keep = mean_distance <= mean_distance.mean() + multiplier * mean_distance.std()
-    return keep, Neighbourhoods(index, within, radius_m)
+    return keep, (Neighbourhoods(index, within, radius_m) if lists else None)
 
 
 def radius_outlier_mask(points: np.ndarray, *, radius_m: float, min_neighbours: int) -> np.ndarray:
