@@ -24,5 +24,11 @@ def median(values: np.ndarray) -> float:
 
 def robust_sigma(values: np.ndarray) -> float:
     """1.4826 x the median absolute deviation: a Gaussian's sigma, which a minority of outliers does not move."""
+    return median_and_sigma(values)[1]
+
+
+def median_and_sigma(values: np.ndarray) -> tuple[float, float]:
+    """The median and ``robust_sigma`` of the values, the median computed once for both."""
     v = np.asarray(values)
-    return 1.4826 * median(np.abs(v - median(v)))
+    m = median(v)
+    return m, 1.4826 * median(np.abs(v - m))

@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from statistics import NormalDist
 
 import numpy as np
 
-from .._stats import robust_sigma
+from .._stats import median_and_sigma
 from ..measure.planes import LocalPlane
 from ..segment.cells import bounding_window, disk_cells
 from ..segment.grid import HeightGrid
 from .shapes import CircleModel, RectangleModel
+
+_DEEPER_M = 0.03  #: the lid points just inside a rim's band (2-5 cm inside the outline) that ``_lid_scatter`` reads
 
 
 def edge_midpoints(grid: HeightGrid, region: np.ndarray, across: np.ndarray | None = None) -> np.ndarray:
@@ -78,7 +81,8 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
 
     ``lid_height(xy)`` is the lid plane in the points' height frame. In each sector, of the points within
     ``band_m`` of the cell-based circle, those within ``tolerance_m`` of the lid plane, or within
-    ``noise_sigmas`` robust sigmas of the lid points more than 8 mm inside that circle if more, are the lid's;
+    ``noise_sigmas`` robust sigmas of the lid points more than 8 mm inside that circle (or of those 2-5 cm
+    inside, where the first are off the lid's level: ``_lid_scatter``) if more, are the lid's;
     ``road_step(xy)`` (the road's level less the lid's, > 0 for a sunk lid), where given, further takes from
     the lid the points nearer the road's level than the lid's wherever the two levels lie ``noise_sigmas``
     lid sigmas (and twice ``top_m``) apart: beyond the far rim of a lid sunk or raised by under the
@@ -104,20 +108,22 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     on a smoothed map, where a sunk lid's gap and frame blur into its outline, may lie that much outside
     the rim).
     """
+    lo_m = circle.radius_m - band_m - inward_m
     cells = disk_cells(grid, circle.centre, circle.radius_m + band_m + grid.cell_m,
-                        inner=circle.radius_m - band_m - inward_m - grid.cell_m)
+                        inner=lo_m - _DEEPER_M - grid.cell_m)
     if len(cells) == 0:
         return circle
     near = _points_of_cells(grid, cells)
     # by column (a boolean mask of 1-D arrays costs less than one of (K, 2) rows)
     dx, dy = points.x[near] - circle.centre[0], points.y[near] - circle.centre[1]
     r = np.hypot(dx, dy)
-    inside = np.flatnonzero((r >= circle.radius_m - band_m - inward_m) & (r <= circle.radius_m + band_m))
+    deeper = near[(r >= lo_m - _DEEPER_M) & (r < lo_m)]
+    inside = np.flatnonzero((r >= lo_m) & (r <= circle.radius_m + band_m))
     near, dx, dy, r = near[inside], dx[inside], dy[inside], r[inside]
     near_xy = points.xy(near)
-    lid, on_top = _lid_points(points, near, near_xy, lid_height, r < circle.radius_m - inward_m - 0.008,
+    lid, on_top = _lid_points(points, near, near_xy, lid_height, r < circle.radius_m - inward_m - 0.008, deeper,
                               tolerance_m=tolerance_m, top_m=top_m, noise_sigmas=noise_sigmas,
-                              road_step=road_step)
+                              road_step=road_step, stop_share=stop_share)
     sector = ((np.arctan2(dy, dx) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
     rows, edge_r = _lid_extents(r, sector, lid, on_top, sectors,
                                 circle.radius_m - band_m - inward_m, circle.radius_m + band_m, bin_m=bin_m,
@@ -207,7 +213,8 @@ def refine_rectangle_on_points(points: PointHeights, grid: HeightGrid, lid_heigh
     beyond = across[np.arange(len(cells)), side]
     index = np.floor(np.einsum("ij,ij->i", rel, strips.tangent[side]) / strips.strip_m[side]
                      + 0.5 * strips.count[side]).astype(np.int64)
-    on = ((beyond >= -band_m - inward_m - grid.cell_m) & (beyond <= band_m + grid.cell_m)
+    lo_m = -band_m - inward_m
+    on = ((beyond >= lo_m - _DEEPER_M - grid.cell_m) & (beyond <= band_m + grid.cell_m)
           & (index >= 0) & (index < strips.count[side]))
     if not on.any():
         return rect
@@ -218,12 +225,13 @@ def refine_rectangle_on_points(points: PointHeights, grid: HeightGrid, lid_heigh
     side = strips.side[strip]
     beyond = ((points.x[near] - rect.centre[0]) * strips.normal[side, 0]
               + (points.y[near] - rect.centre[1]) * strips.normal[side, 1] - strips.offset_m[side])
-    inside = (beyond >= -band_m - inward_m) & (beyond <= band_m)
+    deeper = near[(beyond >= lo_m - _DEEPER_M) & (beyond < lo_m)]
+    inside = (beyond >= lo_m) & (beyond <= band_m)
     near, beyond, strip = near[inside], beyond[inside], strip[inside]
     near_xy = points.xy(near)
-    lid, on_top = _lid_points(points, near, near_xy, lid_height, beyond < -inward_m - 0.008,
+    lid, on_top = _lid_points(points, near, near_xy, lid_height, beyond < -inward_m - 0.008, deeper,
                               tolerance_m=tolerance_m, top_m=top_m, noise_sigmas=noise_sigmas,
-                              road_step=road_step)
+                              road_step=road_step, stop_share=stop_share)
     rim_xy, outward = strips.rim(), strips.normal[strips.side]
     skip = None if skip_at is None else skip_at(rim_xy, outward)
     shadowed = None if shadowed_at is None else shadowed_at(rim_xy, outward)
@@ -248,18 +256,23 @@ def _points_of_cells(grid: HeightGrid, cells: np.ndarray) -> np.ndarray:
     return np.flatnonzero(grid.per_point(mask, False))
 
 
-def _lid_points(points: PointHeights, near: np.ndarray, near_xy: np.ndarray, lid_height, inner: np.ndarray, *,
-                tolerance_m: float, top_m: float, noise_sigmas: float, road_step) -> tuple[np.ndarray, np.ndarray]:
+def _lid_points(points: PointHeights, near: np.ndarray, near_xy: np.ndarray, lid_height, inner: np.ndarray,
+                deeper: np.ndarray, *, tolerance_m: float, top_m: float, noise_sigmas: float, road_step,
+                stop_share: float) -> tuple[np.ndarray, np.ndarray]:
     """Which points near a rim are the lid's, and which lie on its top surface (see ``refine_circle_on_points``).
 
-    ``inner`` marks the points well inside the rim, whose scatter about the lid's plane widens the tolerance.
+    ``inner`` marks the points well inside the rim, whose scatter about the lid's plane widens the tolerance;
+    ``deeper`` (indices of points) are those 2-5 cm further in, which stand in for them where they are not
+    at the lid's level (``_lid_scatter``).
     """
     signed = points.over_road(near, near_xy) - lid_height(near_xy)
     deviation = np.abs(signed)
     # the lid's own points scatter by the depth noise: where that is several mm (far, grazing, a noisier
     # sensor) a fixed 1 cm let noise end sectors inside the lid (7-9 mm noise: diameters 2-3 % small)
-    inside_points = signed[inner]
-    lid_sigma = robust_sigma(inside_points) if len(inside_points) >= 30 else 0.0
+    deeper = deeper[:: max(1, len(deeper) // 2000)]  # a level and a sigma: two thousand points read them to 3 %
+    deeper_xy = points.xy(deeper)
+    lid_sigma = _lid_scatter(signed[inner], points.over_road(deeper, deeper_xy) - lid_height(deeper_xy),
+                             stop_share)
     if noise_sigmas > 0:
         tolerance_m = max(tolerance_m, noise_sigmas * lid_sigma)
     lid = deviation <= tolerance_m
@@ -278,6 +291,27 @@ def _lid_points(points: PointHeights, near: np.ndarray, near_xy: np.ndarray, lid
         # generalisation sets. A sunk lid's side towards the road's level (up) is its frame's wall, left out.
         on_top |= apart & within & (towards > 0) & (step < 0)
     return lid, on_top
+
+
+def _lid_scatter(inner: np.ndarray, deeper: np.ndarray, stop_share: float) -> float:
+    """The robust sigma of the lid's points about its plane: of those just inside the rim, or of those further in
+    where the first are off the lid's level (their median shifted by as much as ``stop_share`` of them off it).
+
+    Where the map's outline lies out over the gap (a sunk lid's gap and frame wall blurred by the sensor into
+    the lid's cells), the points 8 mm inside it are partly the gap's and their scatter, widened by it, let the
+    gap count as lid (a lid 4.7 cm down with an 18 mm gap read 3.7 % large). A share f of the points moved
+    off to one side shifts their median by Phi^-1(1 / (2 (1 - f))) sigma: a quarter of them (the share that ends
+    the lid in a bin) by 0.43 sigma. Otherwise the points nearer the rim, whose scatter the sensor's blur of
+    the rim widens, are the ones the tolerance is for.
+    """
+    if len(inner) < 30:
+        return 0.0
+    level, sigma = median_and_sigma(inner)
+    if len(deeper) >= 30:
+        deeper_level, deeper_sigma = median_and_sigma(deeper)
+        if abs(level - deeper_level) > NormalDist().inv_cdf(0.5 / (1.0 - stop_share)) * deeper_sigma:
+            return deeper_sigma
+    return sigma
 
 
 def _lid_extents(r: np.ndarray, sector: np.ndarray, lid: np.ndarray, on_top_point: np.ndarray, sectors: int,

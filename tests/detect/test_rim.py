@@ -1,0 +1,53 @@
+"""The rim refined on the points: the lid's own scatter sets how far from its plane a point is still the lid's."""
+
+import numpy as np
+import pytest
+
+from manholescan.detect.rim import PointHeights, _lid_scatter, refine_circle_on_points
+from manholescan.detect.shapes import CircleModel
+from manholescan.segment.grid import height_grid
+
+RADIUS, LID, FLOOR = 0.29, -0.047, -0.10
+
+
+def sunk_lid_with_a_blurred_gap(seed, gap=0.018, sigma=0.006, blur=0.004):
+    """A z-up lid 4.7 cm down in an 18 mm gap whose two walls the sensor blurs over ``blur`` (heights spread
+    between the levels each wall joins), 6 mm of depth noise, sampled every 3 mm."""
+    rng = np.random.default_rng(seed)
+    g = np.arange(-0.40, 0.40, 0.003)
+    x, y = (a.ravel() for a in np.meshgrid(g, g))
+    r = np.hypot(x, y)
+    z = np.where(r <= RADIUS, LID, 0.0)
+    in_gap = (r > RADIUS) & (r <= RADIUS + gap)
+    z[in_gap] = FLOOR
+    rim = in_gap & (r <= RADIUS + blur)
+    z[rim] = rng.uniform(FLOOR, LID, rim.sum())
+    wall = in_gap & (r > RADIUS + gap - blur)
+    z[wall] = rng.uniform(FLOOR, 0.0, wall.sum())
+    return x, y, z + rng.normal(0.0, sigma, z.shape)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_an_outline_drawn_out_over_the_gap_reads_the_lids_scatter_further_in(seed):
+    # the map's outline 16 mm out (its cells blurred over the gap): the points 8-28 mm inside it are a third
+    # the gap's, their scatter let the gap count as lid and the refinement gave up (the outline kept, +5.5 %)
+    x, y, z = sunk_lid_with_a_blurred_gap(seed)
+    grid = height_grid(x, y, z, cell_m=0.01)
+    start = CircleModel(np.zeros(2), RADIUS + 0.016, 0.0, 100)
+    refined = refine_circle_on_points(PointHeights(x, y, z), grid, lambda xy: np.full(len(xy), LID), start)
+    assert abs(refined.radius_m - RADIUS) / RADIUS < 0.012
+    assert np.hypot(*refined.centre) < 0.002
+
+
+def test_lid_scatter_is_read_further_in_only_where_the_rims_points_are_off_the_lids_level():
+    rng = np.random.default_rng(4)
+    deeper = rng.normal(0.0, 0.003, 2000)
+    clean = rng.normal(0.0, 0.004, 1000)  # the rim's points, a little noisier (the sensor's blur): kept
+    assert _lid_scatter(clean, deeper, 0.25) == pytest.approx(np.std(clean), rel=0.1)
+    mixed = clean.copy()
+    mixed[:300] = rng.uniform(-0.05, -0.02, 300)  # 30 % of them in the gap: read further in
+    assert _lid_scatter(mixed, deeper, 0.25) == pytest.approx(0.003, rel=0.1)
+    few = clean.copy()
+    few[:100] = rng.uniform(-0.05, -0.02, 100)  # 10 %: the median hardly moves, the rim's own scatter stays
+    assert _lid_scatter(few, deeper, 0.25) > 0.004
+    assert _lid_scatter(clean[:20], deeper, 0.25) == 0.0  # too few points by the rim: no widening
