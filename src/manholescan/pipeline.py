@@ -105,7 +105,15 @@ def _outline(o: FoundObject) -> dict:
 
 
 def inspect_cloud(cloud: Cloud, config: Config | None = None, *, runner=None) -> Inspection:
-    """Inspect an already-read cloud (``runner(points, cfg, z_up=)`` replaces the configured method)."""
+    """Inspect an already-read cloud (``runner(points, cfg, z_up=)`` replaces the configured method).
+
+    Raises :class:`~manholescan.errors.InputError` for points that are not finite (``read_cloud`` and
+    ``inspect_frame`` drop such rows; a ``Cloud`` built by hand keeps them, and a NaN fails the fits).
+    """
+    if not np.isfinite(cloud.points).all():  # 0.15 ms for a 640 x 480 frame; the row count only when it fails
+        bad = int((~np.isfinite(cloud.points).all(axis=1)).sum())
+        raise InputError(f"{bad} of {len(cloud.points)} points have NaN or Inf coordinates: drop them first "
+                         "(read_cloud and inspect_frame do)", path=cloud.source)
     cfg = config or Config()
     start = time.perf_counter()
     result = (runner or run_method)(cloud.points, cfg, z_up=cloud.z_up)

@@ -143,6 +143,15 @@ def test_bad_input_raises_input_error(frame, make, message):
     assert message in str(info.value)
 
 
+def test_a_hand_built_cloud_with_nan_points_is_an_input_error_not_a_failed_fit(frame):
+    points = frame[2].copy()
+    points[::5] = np.nan
+    with pytest.raises(InputError, match=f"{len(points[::5])} of {len(points)} points have NaN or Inf"):
+        inspect_cloud(Cloud(points), Config())
+    report = inspect_frame(points)  # the frame path drops them
+    assert any("NaN or Inf" in w for w in report.warnings)
+
+
 def test_bench_frame_quick_runs_through_manholescan_bench(tmp_path):
     """`manholescan bench` runs the benchmark script end to end (--quick) and prints its table; no timing is asserted."""
     out = tmp_path / "PERFORMANCE.md"
