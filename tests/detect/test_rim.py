@@ -29,7 +29,7 @@ def sunk_lid_with_a_blurred_gap(seed, gap=0.018, sigma=0.006, blur=0.004):
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_an_outline_drawn_out_over_the_gap_reads_the_lids_scatter_further_in(seed):
-    # the map's outline 16 mm out (its cells blurred over the gap): the points 8-28 mm inside it are a third
+    # the map's outline 16 mm out (its cells blurred over the gap): the points 8-20 mm inside it are two thirds
     # the gap's, their scatter let the gap count as lid and the refinement gave up (the outline kept, +5.5 %)
     x, y, z = sunk_lid_with_a_blurred_gap(seed)
     grid = height_grid(x, y, z, cell_m=0.01)
