@@ -89,6 +89,7 @@ class Config:
     robust_noise_side_ratio: float = 4.0
     robust_cover_radius_min_m: float = 0.20
     robust_other_sigmas: float = 5.0
+    robust_other_min_height_m: float = 0.01
     robust_kerb_min_m: float = 0.06
     robust_kerb_max_m: float = 0.30
     robust_smooth_m: float = 0.05
@@ -158,7 +159,8 @@ def _check(cfg: Config) -> Config:
     for name in positive:
         if getattr(cfg, name) <= 0:
             raise ConfigError(f"{name} must be positive, got {getattr(cfg, name)}")
-    for name in ("seed", "radius_filter_min_neighbours", "min_cluster_points", "gate_height_m", "abnormal_height_m"):
+    for name in ("seed", "radius_filter_min_neighbours", "min_cluster_points", "gate_height_m", "abnormal_height_m",
+                 "robust_other_min_height_m"):
         if getattr(cfg, name) < 0:
             raise ConfigError(f"{name} must not be negative, got {getattr(cfg, name)}")
     if not 0 <= cfg.min_road_fraction <= 1:

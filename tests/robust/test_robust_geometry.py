@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from manholescan.config import Config
-from manholescan.methods.robust import run_robust
+from manholescan.methods.result import FoundObject
+from manholescan.methods.robust import decide_robust, run_robust
 
 CFG = Config(method="robust")
 
@@ -511,9 +512,26 @@ def test_a_crack_in_a_pits_floor_is_bridged():
     z[pit] -= 0.02
     z[pit & (np.abs(y - 0.01) < 0.005)] -= 0.03
     result = run_robust(cloud(x, y, z), CFG, z_up=True)
-    assert result.anomaly_type == "none" and result.status == "normal", [(o.type, o.height_m) for o in result.objects]
+    assert result.anomaly_type == "other" and result.status == "normal", [(o.type, o.height_m) for o in result.objects]
     pits = [o for o in result.objects if o.type == "other"]
     assert pits and abs(max(o.height_m for o in pits) - 0.02) < 0.002
+
+
+@pytest.mark.parametrize(("height_m", "within_noise", "shape", "decision"), [
+    (0.04, False, "irregular", ("abnormal", "other")),
+    (0.02, False, "irregular", ("normal", "other")),  # a 2 cm pothole: normal, and a pothole
+    (0.006, False, "irregular", ("normal", "none")),  # under 1 cm: a road's texture or a rut
+    (0.02, True, "irregular", ("normal", "none")),  # no taller than the road's noise
+    (0.12, False, "kerb", ("normal", "none")),  # the step to the footway
+])
+def test_an_other_object_types_a_normal_frame_from_1_cm(height_m, within_noise, shape, decision):
+    obj = FoundObject(index=np.zeros(0, dtype=np.int64), type="other", height_m=height_m, highest_m=height_m,
+                      lowest_m=0.0, centre=np.zeros(3), shape=shape, within_noise=within_noise)
+    status, kind, value = decide_robust([obj], CFG)
+    assert (status, kind) == decision
+    counted = not within_noise and shape != "kerb"  # the frame's height: the object's, where it counts
+    assert value == pytest.approx(height_m if counted else 0.0)
+    assert decide_robust([], CFG) == ("normal", "none", 0.0)
 
 
 @pytest.mark.parametrize("seed", [0, 1])

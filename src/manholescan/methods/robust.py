@@ -1112,11 +1112,13 @@ def counts_as_object(obj: FoundObject) -> bool:
 
 
 def decide_robust(objects: list[FoundObject], cfg: Config) -> tuple[str, str, float]:
-    """A found cover decides (its height against 3 cm); otherwise the tallest other object above 3 cm.
+    """A found cover decides (its height against 3 cm); otherwise the tallest other object, abnormal above 3 cm.
 
     An other object decides only if it is not ``within_noise`` (see ``_measure_window``): on a far, noisy
     road the cell means form blobs a few centimetres high that are noise; nor does a kerb (shape ``kerb``,
-    ``detect.kerb``): the step to the footway is not a road anomaly.
+    ``detect.kerb``): the step to the footway is not a road anomaly. Under 3 cm the frame is normal, and its
+    type is ``other`` where that object is ``robust_other_min_height_m`` (1 cm) high or more: a 2 cm pothole
+    is a pothole, as a normal cover is a cover; a lower one (a road's texture, a rut) leaves it ``none``.
     """
     covers = [o for o in objects if o.type == "manhole_cover"]
     if covers:
@@ -1124,6 +1126,8 @@ def decide_robust(objects: list[FoundObject], cfg: Config) -> tuple[str, str, fl
         return ("abnormal" if cover.height_m > cfg.abnormal_height_m else "normal"), "manhole_cover", cover.height_m
     real = [o for o in objects if counts_as_object(o)]
     tallest = max(real, key=lambda o: o.height_m, default=None)
-    if tallest is not None and tallest.height_m > cfg.abnormal_height_m:
-        return "abnormal", "other", tallest.height_m
-    return "normal", "none", 0.0 if tallest is None else tallest.height_m
+    if tallest is None:
+        return "normal", "none", 0.0
+    status = "abnormal" if tallest.height_m > cfg.abnormal_height_m else "normal"
+    kind = "other" if status == "abnormal" or tallest.height_m >= cfg.robust_other_min_height_m else "none"
+    return status, kind, tallest.height_m
