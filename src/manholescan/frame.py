@@ -192,7 +192,7 @@ def inspect_frame(depth_or_points: Any, intrinsics: Intrinsics | Mapping[str, An
     right, y down, z forward; ``z_up=True`` for z-up points). Raises
     :class:`~manholescan.errors.InputError` for input it cannot use.
     """
-    from .pipeline import inspect_cloud
+    from .pipeline import inspect_finite_cloud
 
-    cloud = frame_cloud(depth_or_points, intrinsics, z_up=z_up)
-    return inspect_cloud(cloud, config).report
+    cloud = frame_cloud(depth_or_points, intrinsics, z_up=z_up)  # non-finite rows dropped
+    return inspect_finite_cloud(cloud, config).report

@@ -114,6 +114,12 @@ def inspect_cloud(cloud: Cloud, config: Config | None = None, *, runner=None) ->
         bad = int((~np.isfinite(cloud.points).all(axis=1)).sum())
         raise InputError(f"{bad} of {len(cloud.points)} points have NaN or Inf coordinates: drop them first "
                          "(read_cloud and inspect_frame do)", path=cloud.source)
+    return inspect_finite_cloud(cloud, config, runner=runner)
+
+
+def inspect_finite_cloud(cloud: Cloud, config: Config | None = None, *, runner=None) -> Inspection:
+    """``inspect_cloud`` without its finite-points check, for a cloud known finite (``frame_cloud``'s, on the
+    per-frame path)."""
     cfg = config or Config()
     start = time.perf_counter()
     result = (runner or run_method)(cloud.points, cfg, z_up=cloud.z_up)

@@ -125,8 +125,7 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
                               tolerance_m=tolerance_m, top_m=top_m, noise_sigmas=noise_sigmas,
                               road_step=road_step, stop_share=stop_share)
     sector = ((np.arctan2(dy, dx) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
-    rows, edge_r = _lid_extents(r, sector, lid, on_top, sectors,
-                                circle.radius_m - band_m - inward_m, circle.radius_m + band_m, bin_m=bin_m,
+    rows, edge_r = _lid_extents(r, sector, lid, on_top, sectors, lo_m, circle.radius_m + band_m, bin_m=bin_m,
                                 stop_share=stop_share, inner_bins=inner_bins, skip=skip, wedge=True,
                                 shadowed=shadowed)
     angle = -np.pi + (rows + 0.5) * 2 * np.pi / sectors
@@ -235,8 +234,7 @@ def refine_rectangle_on_points(points: PointHeights, grid: HeightGrid, lid_heigh
     rim_xy, outward = strips.rim(), strips.normal[strips.side]
     skip = None if skip_at is None else skip_at(rim_xy, outward)
     shadowed = None if shadowed_at is None else shadowed_at(rim_xy, outward)
-    kept, edge = _lid_extents(beyond, strip, lid, on_top, total,
-                              -band_m - inward_m, band_m, bin_m=bin_m, stop_share=stop_share,
+    kept, edge = _lid_extents(beyond, strip, lid, on_top, total, lo_m, band_m, bin_m=bin_m, stop_share=stop_share,
                               inner_bins=inner_bins, skip=skip, wedge=False, shadowed=shadowed)
     if len(kept) < total // 3:
         return rect
@@ -269,10 +267,9 @@ def _lid_points(points: PointHeights, near: np.ndarray, near_xy: np.ndarray, lid
     deviation = np.abs(signed)
     # the lid's own points scatter by the depth noise: where that is several mm (far, grazing, a noisier
     # sensor) a fixed 1 cm let noise end sectors inside the lid (7-9 mm noise: diameters 2-3 % small)
-    deeper = deeper[:: max(1, len(deeper) // 2000)]  # a level and a sigma: two thousand points read them to 3 %
-    deeper_xy = points.xy(deeper)
-    lid_sigma = _lid_scatter(signed[inner], points.over_road(deeper, deeper_xy) - lid_height(deeper_xy),
-                             stop_share)
+    inside_points = signed[inner]
+    further_in = _lid_offsets(points, deeper, lid_height) if len(inside_points) >= 30 else inside_points[:0]
+    lid_sigma = _lid_scatter(inside_points, further_in, stop_share)
     if noise_sigmas > 0:
         tolerance_m = max(tolerance_m, noise_sigmas * lid_sigma)
     lid = deviation <= tolerance_m
@@ -291,6 +288,14 @@ def _lid_points(points: PointHeights, near: np.ndarray, near_xy: np.ndarray, lid
         # generalisation sets. A sunk lid's side towards the road's level (up) is its frame's wall, left out.
         on_top |= apart & within & (towards > 0) & (step < 0)
     return lid, on_top
+
+
+def _lid_offsets(points: PointHeights, index: np.ndarray, lid_height) -> np.ndarray:
+    """Heights off the lid plane of a sample of the indexed points, at most about two thousand (enough to read a
+    level and a sigma to 3 %)."""
+    sample = index[:: max(1, len(index) // 2000)]
+    xy = points.xy(sample)
+    return points.over_road(sample, xy) - lid_height(xy)
 
 
 def _lid_scatter(inner: np.ndarray, deeper: np.ndarray, stop_share: float) -> float:
