@@ -96,6 +96,9 @@ class Config:
     robust_smooth_circle_rms_fraction: float = 0.06
     robust_ring_block_m: float = 0.02
     robust_trough_ring_sigmas: float = 7.0
+    robust_step_ring_sigmas: float = 7.0
+    robust_step_half_width_m: float = 0.04
+    robust_step_min_m: float = 0.002
     square_side_min_m: float = 0.45
     square_side_max_m: float = 0.85
 
@@ -155,6 +158,7 @@ def _check(cfg: Config) -> Config:
         "robust_lid_tolerance_m", "robust_circle_max_rms_fraction", "square_side_max_m", "robust_rim_top_m",
         "robust_gap_sigmas", "robust_noise_sigmas", "robust_other_sigmas", "robust_kerb_min_m", "robust_kerb_max_m",
         "robust_smooth_m", "robust_smooth_circle_rms_fraction", "robust_ring_block_m", "robust_trough_ring_sigmas",
+        "robust_step_ring_sigmas", "robust_step_half_width_m", "robust_step_min_m",
     ]
     for name in positive:
         if getattr(cfg, name) <= 0:

@@ -184,3 +184,49 @@ def test_a_vote_on_whole_cells_is_refined_to_the_middle_of_the_trough():
     assert vote is not None and vote.radius_cells in (30.0, 32.0)
     centre, radius = refine_trough_circle(depth, judged, vote.centre_ij, vote.radius_cells)
     assert np.hypot(*(centre - (71.3, 60.6))) <= 0.4 and abs(radius - 31.4) <= 0.3
+
+
+def _stepped_disk(seed, centre, radius, step, shape=(130, 150)):
+    """White noise (sigma 1) with a disk raised by ``step`` sigmas: a near-flush lid without a gap."""
+    rng = np.random.default_rng(seed)
+    values = rng.normal(0.0, 1.0, shape)
+    ii, jj = np.mgrid[: shape[0], : shape[1]]
+    values[np.hypot(ii - centre[0], jj - centre[1]) < radius] += step
+    return values
+
+
+def test_a_disk_six_tenths_of_a_sigma_off_is_found_by_its_step_and_noise_alone_is_not():
+    """A disk 0.6 sigma up or down (a lid 2 mm off a road whose cells scatter by 3.5 mm) is found to a cell
+    and scores 7.6-8.2; the same noise without it scores under 6 (4.8-5.0); a plane across the map (a road's
+    slope) steps nowhere."""
+    from manholescan.detect.ring import step_kernel, strongest_step_ring
+
+    radii = np.arange(20.0, 46.0)
+    seen = np.ones((130, 150), dtype=bool)
+    seen[:, :15] = False  # a part of the view not seen: circles there count their seen bands only
+    for seed, sign in ((0, 1.0), (1, -1.0), (2, 1.0)):
+        values = _stepped_disk(seed, (66.0, 80.0), 33.0, 0.6 * sign)
+        vote = strongest_step_ring(values, seen, radii, half_width_cells=2.0, min_score=7.0)
+        assert vote is not None and np.sign(vote.step_m) == sign
+        assert np.hypot(*(vote.centre_ij - (66.0, 80.0))) <= 1.5 and abs(vote.radius_cells - 33.0) <= 1.0
+        noise = _stepped_disk(seed, (66.0, 80.0), 33.0, 0.0)
+        assert strongest_step_ring(noise, seen, radii, half_width_cells=2.0, min_score=6.0) is None
+    kernel = step_kernel(30.0, 2.0)
+    r = kernel.shape[0] // 2
+    y, x = np.mgrid[-r : r + 1, -r : r + 1]
+    assert abs(kernel.sum()) < 1e-9 and abs((kernel * (0.3 * x - 0.7 * y)).sum()) < 1e-9
+
+
+def test_the_step_refined_on_the_cells_lands_on_the_edge_and_reads_its_height():
+    """From a vote 2 cells off in centre and radius, the refined circle is the disk's to a cell and its step
+    the disk's level (the noise a tenth of it)."""
+    from manholescan.detect.ring import refine_step_circle
+
+    values = 0.0005 * _stepped_disk(3, (61.0, 74.0), 31.0, 0.0) - 0.004
+    ii, jj = np.mgrid[: values.shape[0], : values.shape[1]]
+    values[np.hypot(ii - 61.0, jj - 74.0) < 31.0] -= 0.005  # a lid 5 mm down, in metres
+    seen = np.ones(values.shape, dtype=bool)
+    centre, radius, step = refine_step_circle(values, seen, np.array([63.0, 72.0]), 33.0, half_width_cells=2.0,
+                                              sign=-1.0)
+    assert np.hypot(*(centre - (61.0, 74.0))) <= 1.0 and abs(radius - 31.0) <= 1.0
+    assert abs(step + 0.005) < 0.001

@@ -21,6 +21,10 @@ def test_a_lid_whose_gap_is_under_the_cells_noise_is_a_cover(generalisation, see
     assert abs(covers[0].height_m - truth["true_height_cm"] / 100) < 0.0015
     assert result.status == "normal"
     monkeypatch.setattr(robust, "_cover_from_trough_ring", lambda *args: None)
+    # the step at the lid's edge (the search after this one) shows these lids too; without both, nothing does
+    step = robust.run_robust(points, Config())
+    assert step.anomaly_type == "manhole_cover" and step.status == "normal"
+    monkeypatch.setattr(robust, "_cover_from_step_ring", lambda *args: None)
     assert robust.run_robust(points, Config()).anomaly_type == "none"
 
 

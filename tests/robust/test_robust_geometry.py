@@ -223,7 +223,7 @@ def test_near_flush_lid_seen_from_above_is_found_by_its_gap_walls(seed, monkeypa
     cover = next(o for o in result.objects if o.type == "manhole_cover")
     assert abs(cover.radius_m - truth["radius_m"]) / truth["radius_m"] < 0.02
     # without the gap walls the map's trough ring still shows this lid; without it, the trough's depth
-    # summed along the ring (the last search); without all three, nothing does
+    # summed along the ring; without that, the step at its edge (the last search); without all four, nothing does
     no_walls = replace(CFG, robust_gap_sigmas=1e6)
     assert run_robust(points, no_walls).anomaly_type == "manhole_cover"
     monkeypatch.setattr(robust, "_cover_from_gap_ring", lambda *args, **kwargs: None)
@@ -237,6 +237,9 @@ def test_near_flush_lid_seen_from_above_is_found_by_its_gap_walls(seed, monkeypa
     assert np.hypot(*(found.centre[:2] - (faint.rotation @ lid_centre + faint.translation)[:2])) < 0.01
     assert np.hypot(*(cover.centre[:2] - (result.rotation @ lid_centre + result.translation)[:2])) < 0.002
     monkeypatch.setattr(robust, "_cover_from_trough_ring", lambda *args, **kwargs: None)
+    # the step at the lid's edge (4 mm down) still shows it
+    assert run_robust(points, no_walls).anomaly_type == "manhole_cover"
+    monkeypatch.setattr(robust, "_cover_from_step_ring", lambda *args, **kwargs: None)
     assert run_robust(points, no_walls).anomaly_type != "manhole_cover"
 
 

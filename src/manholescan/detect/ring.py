@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy import fft, ndimage
+from scipy import fft, ndimage, signal
 
 from .._stats import median, robust_sigma
 
@@ -277,3 +277,117 @@ def refine_trough_circle(depth: np.ndarray, judged: np.ndarray, centre_ij: np.nd
         k = int(np.argmax(mean))
         centre, radius = centre + np.array([di[k], dj[k]]), float(r[k])
     return centre, radius
+
+
+@dataclass(frozen=True)
+class StepVote:
+    """The strongest circle of the step filter: centre (row, column, in cells), radius in cells, score and step.
+
+    ``score`` as in ``TroughVote`` (robust sigmas of the map's own scores at that radius); ``step_m`` is
+    the mean of the seen cells in the band inside the circle less that of the band outside it.
+    """
+
+    centre_ij: np.ndarray
+    radius_cells: float
+    score: float
+    step_m: float
+
+
+def step_kernel(radius_cells: float, half_width_cells: float) -> np.ndarray:
+    """The band of cells within ``half_width_cells`` inside a circle at their mean, less the band as wide
+    outside it at theirs: a circular edge detector whose response to a plane is zero."""
+    r = int(np.ceil(radius_cells + half_width_cells))
+    y, x = np.ogrid[-r : r + 1, -r : r + 1]
+    d = np.hypot(x, y)
+    inside = (d >= radius_cells - half_width_cells) & (d < radius_cells)
+    outside = (d >= radius_cells) & (d < radius_cells + half_width_cells)
+    return inside / max(1, int(inside.sum())) - outside / max(1, int(outside.sum()))
+
+
+@lru_cache(maxsize=128)
+def _step_spectrum(radius_cells: float, half_width_cells: float, shape: tuple[int, int]) -> tuple[np.ndarray, int]:
+    """``step_kernel``'s real FFT at ``shape`` (read-only) and its half size."""
+    kernel = step_kernel(radius_cells, half_width_cells)
+    spectrum = fft.rfft2(kernel.astype(np.float32), shape)
+    spectrum.flags.writeable = False
+    return spectrum, kernel.shape[0] // 2
+
+
+def strongest_step_ring(values: np.ndarray, seen: np.ndarray, radii_cells: np.ndarray, *, half_width_cells: float,
+                        min_score: float, min_seen_share: float = 0.5, null_stride: int = 3) -> StepVote | None:
+    """A matched filter for a disk set off from its surroundings by a step: the circle (any centre, one of
+    ``radii_cells``) across which the mean of ``values`` changes most, inside against outside.
+
+    A lid flush to within a few millimetres and without a visible gap has no trough to sum; what stays is
+    the step at its edge: the lid's own level (or its relief) against the road's. Per radius, one FFT
+    convolution of the seen cells' values (0 elsewhere) with ``step_kernel``; divided by the root of the
+    band's seen share (its noise), scored against the same statistic at the other centres (median and
+    robust sigma over every ``null_stride``-th row and column, as in ``trough_ring_scores``), either sign.
+    Bands under ``min_seen_share`` seen do not count. None unless the best circle scores ``min_score``.
+    """
+    if not seen.any() or len(radii_cells) == 0:
+        return None
+    reach = int(np.ceil(max(radii_cells) + half_width_cells)) + 1
+    shape = _convolution_shape(values.shape, reach)
+    f_values = fft.rfft2(np.where(seen, values, 0.0).astype(np.float32), shape)
+    # the seen share of each band, counted on blocks of 2 x 2 cells (as in trough_ring_scores)
+    pairs = block_sum(seen, 2)
+    half_shape = _convolution_shape(pairs.shape, reach // 2 + 1)
+    f_pairs = fft.rfft2(pairs, half_shape)
+    best: StepVote | None = None
+    for radius in radii_cells:
+        f_kernel, k = _step_spectrum(float(radius), float(half_width_cells), shape)
+        f_band, h, band_sum = _ring_spectrum(0.5 * float(radius), half_shape, 0.5 * float(half_width_cells))
+        share = fft.irfft2(f_pairs * f_band, half_shape)[h : h + pairs.shape[0], h : h + pairs.shape[1]]
+        share = np.repeat(np.repeat(share / (4.0 * band_sum), 2, axis=0), 2, axis=1)[: values.shape[0], : values.shape[1]]
+        step = fft.irfft2(f_values * f_kernel, shape)[k : k + values.shape[0], k : k + values.shape[1]]
+        enough = share >= min_seen_share
+        z = step / np.sqrt(np.maximum(share, min_seen_share))
+        null = z[::null_stride, ::null_stride][enough[::null_stride, ::null_stride]]
+        if len(null) < 10:
+            continue
+        centre, scale = median(null), max(robust_sigma(null), 1e-12)
+        z[~enough] = centre
+        high, low = int(np.argmax(z)), int(np.argmin(z))
+        flat = high if z.flat[high] - centre >= centre - z.flat[low] else low
+        score = abs(float(z.flat[flat]) - centre) / scale
+        if best is None or score > best.score:
+            at = np.unravel_index(flat, z.shape)
+            best = StepVote(np.array(at, dtype=np.float64), float(radius), score,
+                            float(step[at] / max(share[at], min_seen_share)))
+    return best if best is not None and best.score >= min_score else None
+
+
+def refine_step_circle(values: np.ndarray, seen: np.ndarray, centre_ij: np.ndarray, radius_cells: float, *,
+                       half_width_cells: float, sign: float, reach_cells: int = 2) -> tuple[np.ndarray, float, float]:
+    """The circle near a vote's (centre and radius within ``reach_cells``, whole cells) across which the mean of
+    the seen ``values`` steps most in the vote's ``sign``: centre (row, column), radius, and its step (the
+    band inside less the band outside, as in ``step_kernel``, each band the mean of its seen cells).
+
+    The vote is read on blocks, its bands wide; on the cells, with bands ``half_width_cells`` wide, the
+    step is placed to a cell and measured in the map's own units.
+    """
+    ci, cj = (round(float(c)) for c in centre_ij)
+    reach = int(reach_cells)
+    outer = int(np.ceil(radius_cells + reach + half_width_cells))
+    pad = outer + reach
+    v = np.pad(np.where(seen, values, 0.0), pad)[ci : ci + 2 * pad + 1, cj : cj + 2 * pad + 1]
+    w = np.pad(seen.astype(np.float64), pad)[ci : ci + 2 * pad + 1, cj : cj + 2 * pad + 1]
+    y, x = np.ogrid[-outer : outer + 1, -outer : outer + 1]
+    d = np.hypot(x, y)
+    best = (-np.inf, np.asarray(centre_ij, dtype=np.float64), float(radius_cells), 0.0)
+    for r in np.arange(radius_cells - reach, radius_cells + reach + 0.5):
+        means = []
+        for band in ((d >= r - half_width_cells) & (d < r), (d >= r) & (d < r + half_width_cells)):
+            kernel = band[::-1, ::-1].astype(np.float64)
+            total = signal.fftconvolve(v, kernel, mode="valid")
+            count = signal.fftconvolve(w, kernel, mode="valid")
+            enough = count >= 0.5 * band.sum()
+            means.append(np.where(enough, total / np.maximum(count, 1e-9), np.nan))
+        step = means[0] - means[1]
+        score = np.where(np.isfinite(step), sign * step, -np.inf)
+        at = np.unravel_index(int(np.argmax(score)), score.shape)
+        if score[at] > best[0]:
+            best = (float(score[at]), np.array([ci + at[0] - reach, cj + at[1] - reach], dtype=np.float64),
+                    float(r), float(step[at]))
+    return best[1], best[2], best[3]

@@ -21,8 +21,8 @@ from ..config import Config
 from ..detect.kerb import kerb_step
 from ..detect.rim import (PointHeights, edge_midpoints, occluded_rim, occluded_sectors, refine_circle_on_points,
                           refine_rectangle_on_points, rim_coverage_deg, shadowed_rim, shadowed_sectors)
-from ..detect.ring import (RingVote, block_any, outline_distance, refine_trough_circle, strongest_ring,
-                           strongest_square, strongest_trough_ring)
+from ..detect.ring import (RingVote, block_any, block_sum, outline_distance, refine_step_circle, refine_trough_circle,
+                           strongest_ring, strongest_square, strongest_step_ring, strongest_trough_ring)
 from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.height import top_level
 from ..measure.planes import LocalPlane, angular_weights, fit_height_plane, split_slope_spread
@@ -607,6 +607,64 @@ def _cover_from_trough_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarra
     return region if region is not None and region.obj.type == "manhole_cover" else None
 
 
+def _cover_from_step_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray, regions: list[Region], cfg: Config,
+                          points: PointHeights | None, trough: TroughMap) -> Region | None:
+    """A near-flush lid without a gap to see: found by the step at its edge (``detect.ring.strongest_step_ring``).
+
+    A lid a few millimetres off the road, or with a relief the road has not, differs from the road by a
+    step all along a circle. Each seen cell in its local noise's sigmas (clipped at 3; not within two cells
+    of an unseen one, whose mean holds the edge's mixed pixels, nor on an off-road region): the mean of
+    the band ``robust_step_half_width_m`` inside every lid-sized circle less that of the band outside,
+    voted on blocks of half that width. A circle scoring ``robust_step_ring_sigmas`` over the map's own
+    scores is placed on the cells (``detect.ring.refine_step_circle``), and its step, read on the heights,
+    must be ``robust_step_min_m`` or more (a road's texture steps by about a millimetre). Its disk is
+    measured as the trough search's is, the road just outside the circle marked as not the lid, and kept
+    only if it measures as a cover, with half its disk seen and no counted object on it (a pothole's edge
+    is a step too).
+    """
+    # not within two cells of an unseen one, nor on an off-road region
+    seen = ndimage.binary_erosion(grid.valid, iterations=2) & ~big
+    if seen.sum() < 400:
+        return None
+    # each cell in its local noise's sigmas (depth noise grows with range and incidence across a frame:
+    # as the trough search reads it), clipped at 3 (a stray cell is no step)
+    sigma = 1.4826 * local_noise(np.where(trough.judged, np.abs(trough.below), np.inf), block=8)
+    values = np.clip(height / np.maximum(sigma, 1e-9), -3.0, 3.0)
+    # the vote on blocks of half the band's width, radii a block apart (a quarter of the cells' cost);
+    # the circle is then placed on the cells, with bands half as wide
+    width = cfg.robust_step_half_width_m / grid.cell_m
+    b = max(1, round(0.5 * width))
+    count = block_sum(seen, b)
+    block_values = block_sum(np.where(seen, values, 0.0), b) / np.maximum(count, 1.0)
+    radii = np.arange(cfg.robust_cover_radius_min_m, cfg.cover_radius_max_m + 0.5 * b * grid.cell_m,
+                      b * grid.cell_m) / (b * grid.cell_m)
+    vote = strongest_step_ring(block_values, count >= 0.5 * b * b, radii, half_width_cells=width / b,
+                               min_score=cfg.robust_step_ring_sigmas)
+    if vote is None:
+        return None
+    centre_ij, radius_cells, step = refine_step_circle(height, seen, (vote.centre_ij + 0.5) * b - 0.5,
+                                                       vote.radius_cells * b, half_width_cells=0.5 * width,
+                                                       sign=float(np.sign(vote.step_m)))
+    at = centre_ij.astype(np.int64)
+    if abs(step) < cfg.robust_step_min_m or not ((at >= 0).all() and (at < np.array(trough.seen.shape)).all()
+                                                 and trough.seen[tuple(at)]):
+        return None
+    centre = grid.origin + (centre_ij + 0.5) * grid.cell_m
+    radius = radius_cells * grid.cell_m
+    inside = np.zeros_like(grid.valid)
+    inside[tuple(disk_cells(grid, centre, radius).T)] = True
+    # half the disk seen, and no object on it: a pothole's or a lump's edge is a step too
+    if trough.seen[inside].mean() < 0.5 or any(counts_as_object(r.obj) and (r.cells & inside).any() for r in regions):
+        return None
+    # the road's band just outside the circle is no lid whatever its level (a lid a few mm off the road
+    # lies within the lid's tolerance of it): the lid ends at the step
+    beyond = np.zeros_like(grid.valid)
+    beyond[tuple(disk_cells(grid, centre, radius + 0.5 * cfg.robust_step_half_width_m).T)] = True
+    beyond &= ~inside & grid.valid
+    region = _measure_region(grid, height, inside, big & ~inside, cfg, points, beyond, cover_only=True)
+    return region if region is not None and region.obj.type == "manhole_cover" else None
+
+
 def _smooth_window(grid: HeightGrid, cfg: Config) -> int:
     """The odd side, in cells (3 or more), of the ``robust_smooth_m`` square."""
     return max(3, int(round(cfg.robust_smooth_m / grid.cell_m)) | 1)
@@ -1074,6 +1132,8 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             # last: a gap that hardly a cell shows, found by its depth summed along the ring
             trough = trough_map(grid, height, cfg, edge) if trough is None else trough
             faint = _cover_from_trough_ring(grid, height, big, cfg, points, trough)
+            if faint is None:
+                faint = _cover_from_step_ring(grid, height, big, regions, cfg, points, trough)
             if faint is not None:
                 regions = _with_cover(regions, faint)
         regions = one_cover_per_lid(regions)
