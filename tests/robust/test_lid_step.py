@@ -1,6 +1,5 @@
 """A near-flush lid without a gap to see, found by the step at its edge (``_cover_from_step_ring``)."""
 
-import numpy as np
 import pytest
 
 from manholescan.config import Config
@@ -32,3 +31,18 @@ def test_a_road_or_a_pothole_whose_map_steps_somewhere_shows_no_cover(generalisa
     result = run_robust(points, Config())
     assert not any(o.type == "manhole_cover" for o in result.objects)
     assert result.anomaly_type == ("none" if scene.obj is None else "other")
+
+
+@pytest.mark.parametrize("index", [160, 215])
+def test_a_quiet_bare_road_whose_vote_passes_is_no_lid_by_its_step_in_millimetres(index):
+    """Standard benchmark scenes 160 and 215: bare roads of a low-noise sensor, where a step of under a
+    millimetre scores over 7 of the cells' local sigmas. On the heights the refined circle steps 0.6-0.75 mm,
+    under ``robust_step_min_m`` (2 mm); with no floor they measure as 0.15 and 0.33 cm covers."""
+    from manholescan.simulate.dataset import kind_of_scene, simulate_scene
+
+    kind = kind_of_scene(index, 2024)
+    assert kind == "road"
+    _scene, _camera, points, _ = simulate_scene(index, 2024, kind=kind)
+    assert run_robust(points, Config()).anomaly_type == "none"
+    no_floor = run_robust(points, Config().replace(robust_step_min_m=1e-6))
+    assert any(o.type == "manhole_cover" for o in no_floor.objects)
