@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy import fft, ndimage, signal
+from scipy import fft, ndimage
 
 from .._stats import median, robust_sigma
 
@@ -375,13 +375,18 @@ def refine_step_circle(values: np.ndarray, seen: np.ndarray, centre_ij: np.ndarr
     w = np.pad(seen.astype(np.float64), pad)[ci : ci + 2 * pad + 1, cj : cj + 2 * pad + 1]
     y, x = np.ogrid[-outer : outer + 1, -outer : outer + 1]
     d = np.hypot(x, y)
+    # the bands' sums at every centre within reach: circular convolutions a window long are exact on the
+    # centres whose kernel lies inside the window (those read), so no padding beyond it
+    size = tuple(fft.next_fast_len(n, real=True) for n in v.shape)
+    f_v, f_w = fft.rfft2(v, size), fft.rfft2(w, size)
+    lo, hi = 2 * outer, 2 * outer + 2 * reach + 1
     best = (-np.inf, np.asarray(centre_ij, dtype=np.float64), float(radius_cells), 0.0)
     for r in np.arange(radius_cells - reach, radius_cells + reach + 0.5):
         means = []
         for band in ((d >= r - half_width_cells) & (d < r), (d >= r) & (d < r + half_width_cells)):
-            kernel = band[::-1, ::-1].astype(np.float64)
-            total = signal.fftconvolve(v, kernel, mode="valid")
-            count = signal.fftconvolve(w, kernel, mode="valid")
+            f_band = fft.rfft2(band.astype(np.float64), size)
+            total = fft.irfft2(f_v * f_band, size)[lo:hi, lo:hi]
+            count = fft.irfft2(f_w * f_band, size)[lo:hi, lo:hi]
             enough = count >= 0.5 * band.sum()
             means.append(np.where(enough, total / np.maximum(count, 1e-9), np.nan))
         step = means[0] - means[1]
