@@ -1132,7 +1132,7 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             # last: a gap that hardly a cell shows, found by its depth summed along the ring
             trough = trough_map(grid, height, cfg, edge) if trough is None else trough
             faint = _cover_from_trough_ring(grid, height, big, cfg, points, trough)
-            if faint is None:
+            if faint is None:  # then a lid without a gap to see, by the step at its edge
                 faint = _cover_from_step_ring(grid, height, big, regions, cfg, points, trough)
             if faint is not None:
                 regions = _with_cover(regions, faint)
