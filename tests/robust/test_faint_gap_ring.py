@@ -63,3 +63,21 @@ def test_the_search_is_skipped_where_a_cover_or_a_deciding_object_is_found(monke
         calls.clear()
         result = robust.run_robust(points, Config())
         assert len(calls) == (1 if kind == "road" else 0), (kind, result.anomaly_type)
+
+
+@pytest.mark.parametrize(("seed", "index"), [(123, 104), (321, 132)])
+def test_a_raised_lid_found_by_its_trough_is_outlined_where_it_steps_down(generalisation, seed, index):
+    """Seed 123 scene 104 (a lid 0.5 mm up, no gap) and seed 321 scene 132 (2.8 mm up, no gap): the trough
+    runs round them on the road's low side, just outside the lid, and the outline there read +5.05 and
+    +1.52 % (old code). A lid above the road around it steps down at its own edge, which the step placed on
+    the cells finds a cell or two inside the trough: within 0.5 % now, and the centre within 5 mm."""
+    import numpy as np
+
+    _kind, camera, scene, s = generalisation.scene_setup(index, seed)
+    points, _ = generalisation.render(scene, camera, s)
+    truth = scene.truth(camera)
+    result = robust.run_robust(points, Config())
+    cover = next(o for o in result.objects if o.type == "manhole_cover")
+    assert abs(cover.radius_m / truth["radius_m"] - 1) < 0.005
+    lid_centre = np.array([truth["cover_cx_m"], truth["cover_cy_m"], truth["cover_cz_m"]])
+    assert np.hypot(*(cover.centre[:2] - (result.rotation @ lid_centre + result.translation)[:2])) < 0.005

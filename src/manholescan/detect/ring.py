@@ -339,7 +339,8 @@ def strongest_step_ring(values: np.ndarray, seen: np.ndarray, radii_cells: np.nd
         f_kernel, k = _step_spectrum(float(radius), float(half_width_cells), shape)
         f_band, h, band_sum = _ring_spectrum(0.5 * float(radius), half_shape, 0.5 * float(half_width_cells))
         share = fft.irfft2(f_pairs * f_band, half_shape)[h : h + pairs.shape[0], h : h + pairs.shape[1]]
-        share = np.repeat(np.repeat(share / (4.0 * band_sum), 2, axis=0), 2, axis=1)[: values.shape[0], : values.shape[1]]
+        share = np.repeat(np.repeat(share / (4.0 * band_sum), 2, axis=0), 2, axis=1)
+        share = share[: values.shape[0], : values.shape[1]]
         step = fft.irfft2(f_values * f_kernel, shape)[k : k + values.shape[0], k : k + values.shape[1]]
         enough = share >= min_seen_share
         z = step / np.sqrt(np.maximum(share, min_seen_share))

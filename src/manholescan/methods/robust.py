@@ -580,7 +580,9 @@ def _cover_from_trough_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarra
     ``robust_trough_ring_sigmas`` or more over the map's own sums is refined to the trough's middle
     (``detect.ring.refine_trough_circle``) and measured as the gap-ring search's disk is, with the cells
     along it more than a sigma deep as its gap, and kept only if it measures as a cover with its centre in
-    view and half its disk seen.
+    view and half its disk seen. A lid standing above the road around it (``_stands_above``) is outlined
+    where it steps down instead (``detect.ring.refine_step_circle``), when that step is
+    ``robust_step_min_m`` or more: its trough lies just outside it.
     """
     # an off-road region's outline is a trough too (its low side, within a smoothing square of its edge):
     # explained already, it is not a lid's gap (a 1.5 cm box beside a circle scored 8 sigmas)
@@ -596,11 +598,27 @@ def _cover_from_trough_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarra
     if vote is None or not trough.seen[tuple(vote.centre_ij.astype(np.int64))]:
         return None
     centre_ij, radius_cells = refine_trough_circle(depth, judged, vote.centre_ij, vote.radius_cells)
+    # a lid standing above the road around it: its edge is where it steps down, a cell or two inside the
+    # trough (the trough is its gap, or, without one, the road's low side beside the step). A sunk lid's step
+    # up is the far wall of its gap, so there the trough stays the outline
+    seen = _step_cells(grid, big)
+    raised = _stands_above(grid, height, seen, grid.origin + (centre_ij + 0.5) * grid.cell_m,
+                           radius_cells * grid.cell_m, cfg.robust_step_half_width_m)
+    if raised:
+        band = 0.25 * cfg.robust_step_half_width_m / grid.cell_m
+        step_ij, step_radius, step = refine_step_circle(height, seen, centre_ij, radius_cells, half_width_cells=band,
+                                                        sign=1.0)
+        raised = step >= cfg.robust_step_min_m
+        if raised:
+            centre_ij, radius_cells = step_ij, step_radius
     centre = grid.origin + (centre_ij + 0.5) * grid.cell_m
     radius = radius_cells * grid.cell_m
-    gap = cells_near_circle(grid, judged & (depth > 1.0), centre, radius, 1.5 * grid.cell_m)
-    inside = gap.copy()
-    inside[tuple(disk_cells(grid, centre, radius).T)] = True
+    inside = _disk_mask(grid, centre, radius)
+    if raised:
+        gap = _road_beyond(grid, inside, centre, radius, cfg)
+    else:
+        gap = cells_near_circle(grid, judged & (depth > 1.0), centre, radius, 1.5 * grid.cell_m)
+        inside |= gap
     if trough.seen[inside].mean() < 0.5:
         return None
     region = _measure_region(grid, height, inside, big & ~inside, cfg, points, gap, cover_only=True)
@@ -622,8 +640,7 @@ def _cover_from_step_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray,
     only if it measures as a cover, with half its disk seen and no counted object on it (a pothole's edge
     is a step too).
     """
-    # not within two cells of an unseen one, nor on an off-road region
-    seen = ndimage.binary_erosion(grid.valid, iterations=2) & ~big
+    seen = _step_cells(grid, big)
     if seen.sum() < 400:
         return None
     # each cell in its local noise's sigmas (depth noise grows with range and incidence across a frame:
@@ -651,18 +668,41 @@ def _cover_from_step_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray,
         return None
     centre = grid.origin + (centre_ij + 0.5) * grid.cell_m
     radius = radius_cells * grid.cell_m
-    inside = np.zeros_like(grid.valid)
-    inside[tuple(disk_cells(grid, centre, radius).T)] = True
+    inside = _disk_mask(grid, centre, radius)
     # half the disk seen, and no object on it: a pothole's or a lump's edge is a step too
     if trough.seen[inside].mean() < 0.5 or any(counts_as_object(r.obj) and (r.cells & inside).any() for r in regions):
         return None
-    # the road's band just outside the circle is no lid whatever its level (a lid a few mm off the road
-    # lies within the lid's tolerance of it): the lid ends at the step
-    beyond = np.zeros_like(grid.valid)
-    beyond[tuple(disk_cells(grid, centre, radius + 0.5 * cfg.robust_step_half_width_m).T)] = True
-    beyond &= ~inside & grid.valid
+    beyond = _road_beyond(grid, inside, centre, radius, cfg)  # the lid ends at the step
     region = _measure_region(grid, height, inside, big & ~inside, cfg, points, beyond, cover_only=True)
     return region if region is not None and region.obj.type == "manhole_cover" else None
+
+
+def _disk_mask(grid: HeightGrid, centre: np.ndarray, radius_m: float) -> np.ndarray:
+    """The map's cells whose centres lie within ``radius_m`` of ``centre``, as a mask."""
+    mask = np.zeros(grid.count.shape, dtype=bool)
+    mask[tuple(disk_cells(grid, centre, radius_m).T)] = True
+    return mask
+
+
+def _step_cells(grid: HeightGrid, big: np.ndarray) -> np.ndarray:
+    """The cells a step is read on: seen, not within two cells of an unseen one (whose mean holds the edge's
+    mixed pixels), not on an off-road region."""
+    return ndimage.binary_erosion(grid.valid, iterations=2) & ~big
+
+
+def _road_beyond(grid: HeightGrid, inside: np.ndarray, centre: np.ndarray, radius_m: float, cfg: Config) -> np.ndarray:
+    """The seen cells up to half the step's band outside a lid placed by its step: no lid whatever their level
+    (a lid a few mm off the road lies within the lid's tolerance of it, and its cells would run on into the road)."""
+    return _disk_mask(grid, centre, radius_m + 0.5 * cfg.robust_step_half_width_m) & ~inside & grid.valid
+
+
+def _stands_above(grid: HeightGrid, height: np.ndarray, seen: np.ndarray, centre: np.ndarray, radius_m: float,
+                  band_m: float) -> bool:
+    """Whether the disk's seen cells more than ``band_m`` inside the circle stand above those ``band_m`` to
+    twice that outside it (their medians): a lid above the road around it, beyond its gap and the blur."""
+    core = _disk_mask(grid, centre, radius_m - band_m) & seen
+    ring = _disk_mask(grid, centre, radius_m + 2.0 * band_m) & ~_disk_mask(grid, centre, radius_m + band_m) & seen
+    return bool(core.sum() >= 20 and ring.sum() >= 20 and median(height[core]) > median(height[ring]))
 
 
 def _smooth_window(grid: HeightGrid, cfg: Config) -> int:
