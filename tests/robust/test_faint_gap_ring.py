@@ -1,5 +1,6 @@
 """A near-flush lid whose gap hardly a cell shows: found by the trough's depth summed along its ring."""
 
+import numpy as np
 import pytest
 
 from manholescan.config import Config
@@ -71,8 +72,6 @@ def test_a_raised_lid_found_by_its_trough_is_outlined_where_it_steps_down(genera
     runs round them on the road's low side, just outside the lid, and the outline there read +5.05 and
     +1.52 % (old code). A lid above the road around it steps down at its own edge, which the step placed on
     the cells finds a cell or two inside the trough: within 0.5 % now, and the centre within 5 mm."""
-    import numpy as np
-
     _kind, camera, scene, s = generalisation.scene_setup(index, seed)
     points, _ = generalisation.render(scene, camera, s)
     truth = scene.truth(camera)
