@@ -59,11 +59,8 @@ def region_cells(grid: HeightGrid, comp: np.ndarray, cfg: Config) -> np.ndarray:
 
 def outline_cells(grid: HeightGrid, obj: FoundObject) -> np.ndarray:
     """Mask of the cells whose centres lie inside a cover's outline (its circle, or its rectangle)."""
-    mask = np.zeros(grid.count.shape, dtype=bool)
     if obj.polygon is None:
-        cells = disk_cells(grid, obj.centre[:2], float(obj.radius_m or 0.0))
-        mask[tuple(cells.T)] = True
-        return mask
+        return _disk_mask(grid, obj.centre[:2], float(obj.radius_m or 0.0))
     return polygon_cells(grid, np.asarray(obj.polygon))
 
 
@@ -399,10 +396,7 @@ def _disk_inside_arc(grid: HeightGrid, comp: np.ndarray, cfg: Config) -> np.ndar
         return None
     if rim_coverage_deg(xy, ring.centre) < cfg.robust_min_rim_coverage_deg:
         return None
-    disk = np.zeros_like(comp)
-    cells = disk_cells(grid, ring.centre, ring.radius_m)
-    disk[tuple(cells.T)] = True
-    return disk | comp
+    return _disk_mask(grid, ring.centre, ring.radius_m) | comp
 
 
 def _cover_from_gap_walls(grid: HeightGrid, height: np.ndarray, h: np.ndarray, near: np.ndarray, big: np.ndarray,
@@ -677,10 +671,11 @@ def _cover_from_step_ring(grid: HeightGrid, height: np.ndarray, big: np.ndarray,
     return region if region is not None and region.obj.type == "manhole_cover" else None
 
 
-def _disk_mask(grid: HeightGrid, centre: np.ndarray, radius_m: float) -> np.ndarray:
-    """The map's cells whose centres lie within ``radius_m`` of ``centre``, as a mask."""
+def _disk_mask(grid: HeightGrid, centre: np.ndarray, radius_m: float, *, inner_m: float = 0.0) -> np.ndarray:
+    """``segment.cells.disk_cells`` as a mask of the map: the cells whose centres lie within ``radius_m`` of
+    ``centre`` (and not within ``inner_m``)."""
     mask = np.zeros(grid.count.shape, dtype=bool)
-    mask[tuple(disk_cells(grid, centre, radius_m).T)] = True
+    mask[tuple(disk_cells(grid, centre, radius_m, inner=inner_m).T)] = True
     return mask
 
 
@@ -701,7 +696,7 @@ def _stands_above(grid: HeightGrid, height: np.ndarray, seen: np.ndarray, centre
     """Whether the disk's seen cells more than ``band_m`` inside the circle stand above those ``band_m`` to
     twice that outside it (their medians): a lid above the road around it, beyond its gap and the blur."""
     core = _disk_mask(grid, centre, radius_m - band_m) & seen
-    ring = _disk_mask(grid, centre, radius_m + 2.0 * band_m) & ~_disk_mask(grid, centre, radius_m + band_m) & seen
+    ring = _disk_mask(grid, centre, radius_m + 2.0 * band_m, inner_m=radius_m + band_m) & seen
     return bool(core.sum() >= 20 and ring.sum() >= 20 and median(height[core]) > median(height[ring]))
 
 
