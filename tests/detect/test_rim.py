@@ -51,3 +51,21 @@ def test_lid_scatter_is_read_further_in_only_where_the_rims_points_are_off_the_l
     few[:100] = rng.uniform(-0.05, -0.02, 100)  # 10 %: the median hardly moves, the rim's own scatter stays
     assert _lid_scatter(few, deeper, 0.25) > 0.004
     assert _lid_scatter(clean[:20], deeper, 0.25) == 0.0  # too few points by the rim: no widening
+
+
+@pytest.mark.parametrize("wedge", [True, False])
+def test_a_lids_extent_read_from_its_point_count_stays_within_the_band(wedge):
+    # one sector, 2 mm bins over a 4 cm band: its first five bins hold one top point each (relief or tilt take the
+    # rest off the lid's top), the next ten twenty each, then the gap. By the count alone the lid would reach
+    # 41 times the first bins' width, far beyond the band; it ends at most where the band does
+    from manholescan.detect.rim import _lid_extents
+
+    lo, hi, bin_m = 0.28, 0.32, 0.002
+    centres = lo + bin_m * (np.arange(20) + 0.5)
+    per_bin = np.r_[np.full(5, 1), np.full(10, 20), np.full(5, 20)]
+    r = np.repeat(centres, per_bin)
+    lid = r < lo + 15 * bin_m
+    rows, edge = _lid_extents(r, np.zeros(len(r), dtype=np.int64), lid, lid.copy(), 1, lo, hi, bin_m=bin_m,
+                              stop_share=0.25, inner_bins=5, skip=None, wedge=wedge)
+    assert list(rows) == [0]
+    assert lo <= edge[0] <= hi

@@ -98,9 +98,9 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     that bin (up to the last bin with lid points, where bins without any lie between: an
     unseen gap, and the stop is the frame's wall beyond it, whose points pass through the lid's level),
     against their density in the first ``inner_bins`` bins, which lie on the lid:
-    E = sqrt(a^2 + (b^2 - a^2) n / n_inner) for a wedge. Depth noise moves points both ways along the rim
-    and keeps their number, so this extent is not pushed outwards as the farthest lid point is (sectors
-    without that density use it).
+    E = sqrt(a^2 + (b^2 - a^2) n / n_inner) for a wedge, at most the band's outer end. Depth noise moves
+    points both ways along the rim and keeps their number, so this extent is not pushed outwards as the
+    farthest lid point is (sectors without that density use it).
     Sectors with too few points, and those ``skip`` marks (``sectors`` booleans: where the road's edge
     hides the lid's rim from the camera), keep no edge; those ``shadowed`` marks (a raised lid's far rim,
     ``shadowed_rim``) end where their lid points do, with nothing seen beyond. Fewer than a third of the
@@ -380,7 +380,10 @@ def _lid_extents(r: np.ndarray, sector: np.ndarray, lid: np.ndarray, on_top_poin
     upto = np.where(stop == last + 1, np.minimum(stop, nb - 1), last)
     n_edge = (on_top * (column[None, :] <= upto[:, None])).sum(axis=1)
     share = n_edge[rows] / np.maximum(n_inner[rows], 1)
-    edge_r = np.sqrt(a * a + (b * b - a * a) * share) if wedge else a + (b - a) * share
+    # within the band looked at: where the first bins hold few of the lid's top points (its relief or tilt
+    # takes them off ``top_m``, a sparse patch) the count runs on far past it (a square lid 6 mm up read
+    # 7.5 % small, sides placed 6-10 cm out in its first refinement)
+    edge_r = np.minimum(np.sqrt(a * a + (b * b - a * a) * share) if wedge else a + (b - a) * share, hi_m)
     sparse = ~dense[rows]
     if sparse.any():  # those sectors: the farthest lid point of the last usable bin
         far = np.full(sectors * nb, -np.inf)
