@@ -8,7 +8,7 @@ from functools import lru_cache
 import numpy as np
 from scipy import fft, ndimage
 
-from .._stats import median, robust_sigma
+from .._stats import median_and_sigma
 
 
 @dataclass(frozen=True)
@@ -225,8 +225,9 @@ def trough_ring_scores(depth: np.ndarray, judged: np.ndarray, radii_cells: np.nd
         if len(null) < 10:
             scores.append(np.full(depth.shape, -np.inf, dtype=np.float32))
             continue
-        z -= median(null)
-        z /= max(robust_sigma(null), 1e-12)
+        centre, scale = median_and_sigma(null)
+        z -= centre
+        z /= max(scale, 1e-12)
         z[~enough] = -np.inf
         scores.append(z)
     return scores
@@ -347,7 +348,8 @@ def strongest_step_ring(values: np.ndarray, seen: np.ndarray, radii_cells: np.nd
         null = z[::null_stride, ::null_stride][enough[::null_stride, ::null_stride]]
         if len(null) < 10:
             continue
-        centre, scale = median(null), max(robust_sigma(null), 1e-12)
+        centre, scale = median_and_sigma(null)
+        scale = max(scale, 1e-12)
         z[~enough] = centre
         high, low = int(np.argmax(z)), int(np.argmin(z))
         flat = high if z.flat[high] - centre >= centre - z.flat[low] else low
