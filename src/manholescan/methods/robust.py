@@ -1191,7 +1191,9 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
         mine = point_region == number
         region.obj.index = np.flatnonzero(mine & near if region.obj.type == "manhole_cover" else mine)
     counts["road"] = int((label == L.ROAD_SURFACE).sum())
-    objects = [r.obj for r in regions]
+    # the object that decides the frame first (``report.objects[0]``), the others as they were found
+    first = deciding_object([r.obj for r in regions], cfg)
+    objects = ([] if first is None else [first]) + [r.obj for r in regions if r.obj is not first]
     status, kind, value = decide_robust(objects, cfg)
     structure = max((o.height_m for o in objects), default=0.0)
     return MethodResult(
@@ -1206,23 +1208,36 @@ def counts_as_object(obj: FoundObject) -> bool:
     return not obj.within_noise and obj.shape != "kerb"
 
 
-def decide_robust(objects: list[FoundObject], cfg: Config) -> tuple[str, str, float]:
-    """A found cover decides (its height against 3 cm); otherwise the tallest other object, abnormal above 3 cm.
-
-    An other object decides only if it is not ``within_noise`` (see ``_measure_window``): on a far, noisy
-    road the cell means form blobs a few centimetres high that are noise; nor does a kerb (shape ``kerb``,
-    ``detect.kerb``): the step to the footway is not a road anomaly. Under 3 cm the frame is normal, and its
-    type is ``other`` where that object is ``robust_other_min_height_m`` (1 cm) high or more: a 2 cm pothole
-    is a pothole, as a normal cover is a cover; a lower one (a road's texture, a rut) leaves it ``none``.
-    """
+def deciding_object(objects: list[FoundObject], cfg: Config) -> FoundObject | None:
+    """The object that decides the frame (``decide_robust``): the tallest cover or counted object over 3 cm, else
+    the largest cover, else the tallest counted other object; None when nothing counts."""
     covers = [o for o in objects if o.type == "manhole_cover"]
+    real = [o for o in objects if o.type != "manhole_cover" and counts_as_object(o)]
+    over = [o for o in covers + real if o.height_m > cfg.abnormal_height_m]
+    if over:
+        return max(over, key=lambda o: o.height_m)
     if covers:
-        cover = max(covers, key=lambda o: len(o.index))
-        return ("abnormal" if cover.height_m > cfg.abnormal_height_m else "normal"), "manhole_cover", cover.height_m
-    real = [o for o in objects if counts_as_object(o)]
-    tallest = max(real, key=lambda o: o.height_m, default=None)
-    if tallest is None:
+        return max(covers, key=lambda o: len(o.index))
+    return max(real, key=lambda o: o.height_m, default=None)
+
+
+def decide_robust(objects: list[FoundObject], cfg: Config) -> tuple[str, str, float]:
+    """The frame's status, type and height: abnormal if any cover or counted other object stands over 3 cm.
+
+    The tallest of those over 3 cm decides (a lid sunk beside a normal one, a lump of debris beside a
+    normal cover: each a hazard the normal one does not hide). Otherwise a found cover decides (the largest,
+    type ``manhole_cover`` also when normal), then the tallest other object. An other object counts only if
+    it is not ``within_noise`` (see ``_measure_window``): on a far, noisy road the cell means form blobs a
+    few centimetres high that are noise; nor does a kerb (shape ``kerb``, ``detect.kerb``): the step to the
+    footway is not a road anomaly. A normal frame's type is ``other`` where that object is
+    ``robust_other_min_height_m`` (1 cm) high or more: a 2 cm pothole is a pothole, as a normal cover is a
+    cover; a lower one (a road's texture, a rut) leaves it ``none``.
+    """
+    obj = deciding_object(objects, cfg)
+    if obj is None:
         return "normal", "none", 0.0
-    status = "abnormal" if tallest.height_m > cfg.abnormal_height_m else "normal"
-    kind = "other" if status == "abnormal" or tallest.height_m >= cfg.robust_other_min_height_m else "none"
-    return status, kind, tallest.height_m
+    status = "abnormal" if obj.height_m > cfg.abnormal_height_m else "normal"
+    if obj.type == "manhole_cover":
+        return status, "manhole_cover", obj.height_m
+    kind = "other" if status == "abnormal" or obj.height_m >= cfg.robust_other_min_height_m else "none"
+    return status, kind, obj.height_m

@@ -1,0 +1,68 @@
+"""A frame holding several objects: any cover or counted object over 3 cm makes it abnormal, the tallest decides."""
+
+import numpy as np
+import pytest
+
+from manholescan.config import Config
+from manholescan.methods.result import FoundObject
+from manholescan.methods.robust import decide_robust, run_robust
+
+CFG = Config(method="robust")
+
+
+def found(kind: str, height_m: float, points: int = 100, within_noise: bool = False) -> FoundObject:
+    return FoundObject(index=np.arange(points), type=kind, height_m=height_m, highest_m=height_m, lowest_m=0.0,
+                       centre=np.zeros(3), shape="circle" if kind == "manhole_cover" else "irregular",
+                       within_noise=within_noise)
+
+
+@pytest.mark.parametrize(("objects", "decision"), [
+    # a normal lid and a 4 cm lump beside it: the lump is the hazard
+    ([found("manhole_cover", 0.01, 5000), found("other", 0.04)], ("abnormal", "other", 0.04)),
+    # a large normal lid and a smaller one 5 cm down: the sunk one decides
+    ([found("manhole_cover", 0.01, 5000), found("manhole_cover", 0.05, 2000)], ("abnormal", "manhole_cover", 0.05)),
+    # an abnormal lid and a taller lump: the tallest decides
+    ([found("manhole_cover", 0.035, 5000), found("other", 0.06)], ("abnormal", "other", 0.06)),
+    # nothing over 3 cm: the cover decides, not the taller 2 cm pothole
+    ([found("manhole_cover", 0.01, 5000), found("other", 0.02)], ("normal", "manhole_cover", 0.01)),
+    # a 5 cm blob within the road's noise counts for nothing
+    ([found("manhole_cover", 0.01, 5000), found("other", 0.05, within_noise=True)],
+     ("normal", "manhole_cover", 0.01)),
+])
+def test_the_tallest_object_over_3_cm_decides_the_frame(objects, decision):
+    status, kind, height = decide_robust(objects, CFG)
+    assert (status, kind) == decision[:2]
+    assert height == pytest.approx(decision[2])
+
+
+def road_with(objects, spacing=0.004, seed=0):
+    """A z-up road patch 2.0 x 1.2 m with a little noise, and on it each (kind, centre, size, offset): a lid
+    (disk of that radius set that far off the road) or a box (square of that half side, that high)."""
+    gx, gy = np.arange(-1.0, 1.0, spacing), np.arange(-0.6, 0.6, spacing)
+    x, y = (a.ravel() for a in np.meshgrid(gx, gy))
+    z = np.random.default_rng(seed).normal(0.0, 0.0005, x.shape)
+    for kind, (cx, cy), size, offset in objects:
+        inside = (np.hypot(x - cx, y - cy) <= size if kind == "lid"
+                  else (np.abs(x - cx) <= size) & (np.abs(y - cy) <= size))
+        z[inside] += offset
+    return np.c_[x, y, z]
+
+
+def test_a_normal_lid_with_a_box_beside_it_is_an_abnormal_frame():
+    points = road_with([("lid", (-0.45, 0.0), 0.30, 0.01), ("box", (0.55, 0.0), 0.10, 0.05)])
+    result = run_robust(points, CFG, z_up=True)
+    covers = [o for o in result.objects if o.type == "manhole_cover"]
+    assert len(covers) == 1 and abs(covers[0].height_m - 0.01) < 0.002  # the lid is still reported, as it is
+    assert (result.status, result.anomaly_type) == ("abnormal", "other")
+    assert abs(result.height_m - 0.05) < 0.003
+    assert result.objects[0].type == "other" and result.objects[0].height_m == result.height_m  # the box first
+
+
+def test_of_two_lids_the_sunk_one_decides():
+    points = road_with([("lid", (-0.45, 0.0), 0.32, 0.01), ("lid", (0.55, 0.0), 0.26, -0.05)])
+    result = run_robust(points, CFG, z_up=True)
+    heights = sorted(round(o.height_m, 3) for o in result.objects if o.type == "manhole_cover")
+    assert len(heights) == 2 and abs(heights[0] - 0.01) < 0.002 and abs(heights[1] - 0.05) < 0.002
+    assert (result.status, result.anomaly_type) == ("abnormal", "manhole_cover")
+    assert abs(result.height_m - 0.05) < 0.002
+    assert result.objects[0].height_m == result.height_m  # the sunk lid first
