@@ -66,3 +66,27 @@ def test_of_two_lids_the_sunk_one_decides():
     assert (result.status, result.anomaly_type) == ("abnormal", "manhole_cover")
     assert abs(result.height_m - 0.05) < 0.002
     assert result.objects[0].height_m == result.height_m  # the sunk lid first
+
+
+@pytest.mark.parametrize("offset", [0.01, -0.01])
+def test_a_box_lying_on_a_lid_is_an_object_of_its_own(offset):
+    # the lid's region holds the box, and the lid's plane fit trims it: the box used to vanish from the report
+    points = road_with([("lid", (-0.2, 0.0), 0.32, offset), ("box", (-0.15, 0.05), 0.07, 0.06)])
+    result = run_robust(points, CFG, z_up=True)
+    covers = [o for o in result.objects if o.type == "manhole_cover"]
+    assert len(covers) == 1 and abs(covers[0].height_m - 0.01) < 0.002
+    assert (result.status, result.anomaly_type) == ("abnormal", "other")
+    assert abs(result.height_m - 0.06) < 0.003  # its height over the lid it lies on
+
+
+def test_holes_in_a_lid_below_its_plane_are_not_objects_on_it():
+    # four lifting holes of 5 x 5 cm, 4 cm deep: what lies below a lid's plane (its holes, a grating's slots) is
+    # the lid's own, not something lying on it
+    points = road_with([("lid", (-0.2, 0.0), 0.32, 0.01)])
+    x, y = points[:, 0], points[:, 1]
+    for hx, hy in ((-0.32, 0.1), (-0.08, 0.1), (-0.32, -0.1), (-0.08, -0.1)):
+        points[(np.abs(x - hx) <= 0.025) & (np.abs(y - hy) <= 0.025), 2] -= 0.04
+    result = run_robust(points, CFG, z_up=True)
+    assert [o.type for o in result.objects] == ["manhole_cover"]
+    assert (result.status, result.anomaly_type) == ("normal", "manhole_cover")
+    assert abs(result.height_m - 0.01) < 0.002

@@ -43,6 +43,8 @@ class Region:
     obj: FoundObject
     lid: np.ndarray
     comp: np.ndarray | None = None
+    #: a cover's local road and lid planes (the lid's height over the map's road is their sum at a position)
+    planes: tuple[LocalPlane, LocalPlane] | None = None
 
 
 def region_cells(grid: HeightGrid, comp: np.ndarray, cfg: Config) -> np.ndarray:
@@ -117,7 +119,7 @@ def _measure_region(grid: HeightGrid, height: np.ndarray, comp: np.ndarray, othe
         out[win] = mask
         return out
 
-    return Region(whole(region.cells), region.obj, whole(region.lid), comp)
+    return Region(whole(region.cells), region.obj, whole(region.lid), comp, region.planes)
 
 
 def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, others: np.ndarray, cfg: Config,
@@ -299,7 +301,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
             mean_offset_m=mean_offset, tilt_deg=tilt, tilt_azimuth_deg=azimuth, uncertainty_m=uncertainty,
             partial=partial, polygon=rect.corners if shape == "square" else None,
         )
-        return Region(filled, obj, lid)
+        return Region(filled, obj, lid, planes=(road, lid_plane))
     if cover_only:
         return None
     region_ij = np.argwhere(filled & valid)
@@ -344,6 +346,48 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
                           and len(region_ij) < _quarter_lid_cells(grid, cfg)),
     )
     return Region(filled, obj, lid)
+
+
+def _objects_on_lid(grid: HeightGrid, height: np.ndarray, cover: Region, cfg: Config,
+                    points: PointHeights | None) -> list[Region]:
+    """Objects lying on a found lid (a stone, a brick), each measured as an other object on the lid around it.
+
+    The lid's region holds them, and its plane's trimmed fit leaves them out of the lid's heights: the cells
+    inside its outline, two cells clear of the rim, that stand above that plane by the object threshold or
+    its ``robust_noise_sigmas`` residual sigmas, whichever is more, over an object's least area
+    (``robust_min_object_area_m2``). Only above: below a lid's plane lie its pick holes and a grating's
+    slots, which are the lid's own.
+    """
+    obj = cover.obj
+    if cover.planes is None:
+        return []
+    corners = (np.asarray(obj.polygon) if obj.polygon is not None
+               else obj.centre[:2] + float(obj.radius_m or 0.0) * np.array([[-1.0, -1.0], [1.0, 1.0]]))
+    lo = np.maximum(grid.cells_of(corners.min(axis=0)[None])[0] - 1, 0)
+    hi = np.minimum(grid.cells_of(corners.max(axis=0)[None])[0] + 2, grid.count.shape)
+    if (hi <= lo).any():
+        return []
+    win = (slice(lo[0], hi[0]), slice(lo[1], hi[1]))  # the outline's window: its mask, erosion and labels on it
+    outline = outline_cells(grid.crop(win), obj)
+    inside = ndimage.binary_erosion(outline, disk(2)) & grid.valid[win]
+    ij = np.argwhere(inside)
+    if len(ij) == 0:
+        return []
+    xy = grid.centres(ij + lo)
+    road, lid = cover.planes
+    limit = max(cfg.robust_object_threshold_m, cfg.robust_noise_sigmas * lid.sigma_m)
+    off = np.zeros_like(inside)
+    off[tuple(ij.T)] = height[win][tuple(ij.T)] - road.at(xy) - lid.at(xy) > limit
+    labels, n = ndimage.label(off, EIGHT)
+    sizes = label_sizes(labels, n)
+    found = []
+    for lab in np.flatnonzero(sizes >= cfg.robust_min_object_area_m2 / grid.cell_m**2) + 1:
+        comp, beyond = np.zeros(grid.count.shape, dtype=bool), np.ones(grid.count.shape, dtype=bool)
+        comp[win], beyond[win] = labels == lab, ~outline
+        region = _measure_region(grid, height, comp, beyond, cfg, points)
+        if region is not None and region.obj.type != "manhole_cover":
+            found.append(region)
+    return found
 
 
 def _mark_kerb(grid: HeightGrid, height: np.ndarray, region: Region, cfg: Config) -> None:
@@ -1172,6 +1216,8 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             if faint is not None:
                 regions = _with_cover(regions, faint)
         regions = one_cover_per_lid(regions)
+        for cover in [r for r in regions if r.obj.type == "manhole_cover"]:
+            regions += _objects_on_lid(grid, height, cover, cfg, points)
         for region in regions:
             if region.obj.type == "other" and region.obj.height_m >= cfg.robust_kerb_min_m:
                 _mark_kerb(grid, height, region, cfg)
