@@ -104,6 +104,31 @@ def _outline(o: FoundObject) -> dict:
     return {"kind": "circle", "centre": o.centre[:2], "radius": float(o.radius_m or 0.0), "label": label}
 
 
+def _object_outline(o: FoundObject, plane_xyz: np.ndarray) -> dict:
+    """The convex hull of an other object's points, dashed, for the elevation map (plane frame), with its height."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    xy = plane_xyz[o.index[:: max(1, len(o.index) // 1000)], :2].astype(np.float64)  # a thousand draw the hull
+    label = f"other {_cm(o.height_m):.2f} cm"
+    try:
+        vertices = xy[ConvexHull(xy).vertices]
+    except (QhullError, ValueError):  # too few points, or all in a line
+        return {"kind": "circle", "centre": xy.mean(axis=0), "radius": 0.01, "label": label, "style": "dashed"}
+    return {"kind": "polygon", "centre": vertices.mean(axis=0), "vertices": vertices, "label": label,
+            "style": "dashed"}
+
+
+def _map_outlines(result, cfg: Config) -> list[dict]:
+    """What the elevation map draws: each cover's outline and each kerb's step line; for the robust method also
+    each other object that counts (not ``within_noise``, 1 cm or more), which may decide the frame."""
+    outlines = [_outline(o) for o in result.objects if o.type == "manhole_cover" or o.shape == "kerb"]
+    if cfg.method == "robust":
+        outlines += [_object_outline(o, result.plane_xyz) for o in result.objects
+                     if o.type == "other" and o.shape != "kerb" and not o.within_noise and len(o.index)
+                     and o.height_m >= cfg.robust_other_min_height_m]
+    return outlines
+
+
 def inspect_cloud(cloud: Cloud, config: Config | None = None, *, runner=None) -> Inspection:
     """Inspect an already-read cloud (``runner(points, cfg, z_up=)`` replaces the configured method).
 
@@ -124,7 +149,7 @@ def inspect_finite_cloud(cloud: Cloud, config: Config | None = None, *, runner=N
     start = time.perf_counter()
     result = (runner or run_method)(cloud.points, cfg, z_up=cloud.z_up)
     report = build_report(result, cloud, cfg, (time.perf_counter() - start) * 1000.0)
-    outlines = [_outline(o) for o in result.objects if o.type == "manhole_cover" or o.shape == "kerb"]
+    outlines = _map_outlines(result, cfg)
     processed = ProcessedCloud(result.points, result.plane_xyz, result.label, outlines, cloud.origin)
     return Inspection(report, processed)
 

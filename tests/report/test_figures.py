@@ -228,3 +228,9 @@ def test_labels_stay_inside_the_map(tmp_path):
         )
     )
     assert labelled.shape == plain.shape
+
+
+def test_an_outline_is_drawn_solid_or_dashed_only():
+    assert Outline("circle", (0.0, 0.0), 0.1, style="dashed").style == "dashed"
+    with pytest.raises(ValueError, match="style"):
+        Outline("circle", (0.0, 0.0), 0.1, style="dotted")

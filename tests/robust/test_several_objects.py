@@ -90,3 +90,21 @@ def test_holes_in_a_lid_below_its_plane_are_not_objects_on_it():
     assert [o.type for o in result.objects] == ["manhole_cover"]
     assert (result.status, result.anomaly_type) == ("normal", "manhole_cover")
     assert abs(result.height_m - 0.01) < 0.002
+
+
+def test_the_elevation_map_outlines_each_object_that_counts(tmp_path):
+    # the cover's circle, and a dashed hull round each other object that counts, labelled with its height
+    from manholescan.io import Cloud
+    from manholescan.pipeline import inspect_cloud
+    from manholescan.report.write import write_outputs
+
+    points = road_with([("lid", (-0.2, 0.0), 0.32, -0.01), ("box", (-0.15, 0.05), 0.07, 0.06),
+                        ("box", (0.6, 0.2), 0.05, 0.02)])
+    inspection = inspect_cloud(Cloud(points, z_up=True), CFG)
+    outlines = inspection.cloud.outlines
+    assert sorted(o["label"] for o in outlines) == ["circle cover 1.00 cm", "other 2.01 cm", "other 6.01 cm"]
+    hulls = [o for o in outlines if o.get("style") == "dashed"]
+    assert len(hulls) == 2 and all(o["kind"] == "polygon" for o in hulls)
+    on_lid = next(o for o in hulls if o["label"] == "other 6.01 cm")
+    assert np.allclose(np.ptp(on_lid["vertices"], axis=0), 0.14, atol=0.01)  # the 14 cm box's hull
+    assert write_outputs(inspection, tmp_path)["elevation_map"].stat().st_size > 0

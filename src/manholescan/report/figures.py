@@ -58,10 +58,13 @@ class Outline:
     radius_m: float = 0.0
     vertices_m: np.ndarray | None = None
     label: str = ""
+    style: str = "solid"  #: "solid" (a cover, a kerb) or "dashed" (round an other object)
 
     def __post_init__(self) -> None:
         if self.kind not in ("circle", "polygon"):
             raise ValueError(f"Outline.kind must be 'circle' or 'polygon', not {self.kind!r}")
+        if self.style not in ("solid", "dashed"):
+            raise ValueError(f"Outline.style must be 'solid' or 'dashed', not {self.style!r}")
         if self.kind == "polygon" and self.vertices_m is not None:
             vertices = np.asarray(self.vertices_m, dtype=float)
             if vertices.ndim != 2 or vertices.shape[1] != 2:
@@ -175,7 +178,7 @@ def _colour_limit_cm(height_cm: np.ndarray, limit_cm: float | None) -> float:
 
 
 def _draw_outline(ax, outline: Outline) -> None:
-    kw = {"fill": False, "edgecolor": "black", "linewidth": 1.8, "zorder": 3}
+    kw = {"fill": False, "edgecolor": "black", "linewidth": 1.8, "zorder": 3, "linestyle": outline.style}
     cx, cy = (float(v) * CM_PER_M for v in outline.centre_m)
     if outline.kind == "circle":
         patch = Circle((cx, cy), float(outline.radius_m) * CM_PER_M, **kw)

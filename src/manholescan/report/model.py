@@ -65,9 +65,10 @@ class ProcessedCloud:
     """The filtered points, with plane-frame coordinates, height and LAS class per point.
 
     ``local`` are the points recentred by ``origin`` (``points`` adds it back, when asked: a camera-rate
-    caller that never writes the cloud does not pay for the copy). ``outlines`` are the detected covers in
-    the plane frame: dicts with ``kind`` ("circle" | "polygon"), ``centre`` (x, y), ``radius``,
-    ``vertices`` (K, 2) and ``label``.
+    caller that never writes the cloud does not pay for the copy). ``outlines`` are the detected covers, the
+    kerbs' step lines and (robust) the hulls of the other objects that count, in the plane frame: dicts with
+    ``kind`` ("circle" | "polygon"), ``centre`` (x, y), ``radius``, ``vertices`` (K, 2), ``label`` and, for
+    the objects' hulls, ``style`` "dashed".
     """
 
     local: np.ndarray

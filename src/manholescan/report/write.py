@@ -67,7 +67,7 @@ def write_outputs(inspection: Inspection, out_dir: str | Path, *, cloud_format: 
     valid = cloud.label != L.LOW_NOISE
     outlines = [
         Outline(o["kind"], (float(o["centre"][0]), float(o["centre"][1])), float(o.get("radius", 0.0)),
-                vertices_m=o.get("vertices"), label=o["label"])
+                vertices_m=o.get("vertices"), label=o["label"], style=o.get("style", "solid"))
         for o in cloud.outlines
     ]
     paths: dict[str, Path] = {"report": write_atomic_text(out / "report.json", report_json(inspection))}
