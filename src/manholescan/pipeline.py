@@ -106,6 +106,7 @@ def _outline(o: FoundObject) -> dict:
 
 def _object_outline(o: FoundObject, plane_xyz: np.ndarray) -> dict:
     """The convex hull of an other object's points, dashed, for the elevation map (plane frame), with its height."""
+    # imported here: at the module's import it would add 0.3 s to every cold start
     from scipy.spatial import ConvexHull, QhullError
 
     xy = plane_xyz[o.index[:: max(1, len(o.index) // 1000)], :2].astype(np.float64)  # a thousand draw the hull
@@ -118,13 +119,16 @@ def _object_outline(o: FoundObject, plane_xyz: np.ndarray) -> dict:
             "style": "dashed"}
 
 
-def _map_outlines(result, cfg: Config) -> list[dict]:
+def _map_outlines(result: MethodResult, cfg: Config) -> list[dict]:
     """What the elevation map draws: each cover's outline and each kerb's step line; for the robust method also
-    each other object that counts (not ``within_noise``, 1 cm or more), which may decide the frame."""
+    each other object that counts (``counts_as_object``, 1 cm or more), which may decide the frame."""
     outlines = [_outline(o) for o in result.objects if o.type == "manhole_cover" or o.shape == "kerb"]
     if cfg.method == "robust":
+        # loaded by then: run_method ran it
+        from .methods.robust import counts_as_object
+
         outlines += [_object_outline(o, result.plane_xyz) for o in result.objects
-                     if o.type == "other" and o.shape != "kerb" and not o.within_noise and len(o.index)
+                     if o.type == "other" and counts_as_object(o) and len(o.index)
                      and o.height_m >= cfg.robust_other_min_height_m]
     return outlines
 
