@@ -105,17 +105,10 @@ def _outline(o: FoundObject) -> dict:
 
 
 def _object_outline(o: FoundObject, plane_xyz: np.ndarray) -> dict:
-    """The convex hull of an other object's points, dashed, for the elevation map (plane frame), with its height."""
-    # imported here: at the module's import it would add 0.3 s to every cold start
-    from scipy.spatial import ConvexHull, QhullError
-
-    xy = plane_xyz[o.index[:: max(1, len(o.index) // 1000)], :2].astype(np.float64)  # a thousand draw the hull
-    label = f"other {_cm(o.height_m):.2f} cm"
-    try:
-        vertices = xy[ConvexHull(xy).vertices]
-    except (QhullError, ValueError):  # too few points, or all in a line
-        return {"kind": "circle", "centre": xy.mean(axis=0), "radius": 0.01, "label": label, "style": "dashed"}
-    return {"kind": "polygon", "centre": vertices.mean(axis=0), "vertices": vertices, "label": label,
+    """An other object's outline for the elevation map (plane frame), dashed, with its height: a thousand of its
+    points, whose convex hull ``ProcessedCloud.outlines`` draws when asked."""
+    xy = plane_xyz[o.index[:: max(1, len(o.index) // 1000)], :2].astype(np.float64)
+    return {"kind": "polygon", "centre": xy.mean(axis=0), "hull_of": xy, "label": f"other {_cm(o.height_m):.2f} cm",
             "style": "dashed"}
 
 

@@ -68,14 +68,24 @@ class ProcessedCloud:
     caller that never writes the cloud does not pay for the copy). ``outlines`` are the detected covers, the
     kerbs' step lines and (robust) the hulls of the other objects that count, in the plane frame: dicts with
     ``kind`` ("circle" | "polygon"), ``centre`` (x, y), ``radius``, ``vertices`` (K, 2), ``label`` and, for
-    the objects' hulls, ``style`` "dashed".
+    the objects' hulls, ``style`` "dashed". ``shapes`` holds them as the method left them: an object's as a
+    sample of its points (``hull_of``), whose hull ``outlines`` draws on first asking, so that a caller that
+    never draws the map does not pay for it either.
     """
 
     local: np.ndarray
     plane_xyz: np.ndarray
     label: np.ndarray
-    outlines: list[dict[str, Any]] = field(default_factory=list)
+    shapes: list[dict[str, Any]] = field(default_factory=list)
     origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def outlines(self) -> list[dict[str, Any]]:
+        """The shapes for the elevation map, each object's sample of points replaced by its convex hull (once)."""
+        for shape in self.shapes:
+            if "hull_of" in shape:
+                shape.update(_hull_outline(shape.pop("hull_of")))
+        return self.shapes
 
     @property
     def points(self) -> np.ndarray:
@@ -86,6 +96,19 @@ class ProcessedCloud:
     def height_m(self) -> np.ndarray:
         """Signed height above the road plane (sunk is negative)."""
         return self.plane_xyz[:, 2]
+
+
+def _hull_outline(xy: np.ndarray) -> dict[str, Any]:
+    """The convex hull of points (K, 2) as a polygon outline's ``kind``, ``centre`` and ``vertices``; a 1 cm circle
+    where there is none (too few points, or all on a line)."""
+    # imported here: at the module's import it would add 0.3 s to every cold start
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        vertices = xy[ConvexHull(xy).vertices]
+    except (QhullError, ValueError):
+        return {"kind": "circle", "centre": xy.mean(axis=0), "radius": 0.01}
+    return {"kind": "polygon", "centre": vertices.mean(axis=0), "vertices": vertices}
 
 
 @dataclass
