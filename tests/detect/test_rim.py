@@ -65,7 +65,20 @@ def test_a_lids_extent_read_from_its_point_count_stays_within_the_band(wedge):
     per_bin = np.r_[np.full(5, 1), np.full(10, 20), np.full(5, 20)]
     r = np.repeat(centres, per_bin)
     lid = r < lo + 15 * bin_m
-    rows, edge = _lid_extents(r, np.zeros(len(r), dtype=np.int64), lid, lid.copy(), 1, lo, hi, bin_m=bin_m,
-                              stop_share=0.25, inner_bins=5, skip=None, wedge=wedge)
+    rows, edge, _ = _lid_extents(r, np.zeros(len(r), dtype=np.int64), lid, lid.copy(), 1, lo, hi, bin_m=bin_m,
+                                 stop_share=0.25, inner_bins=5, skip=None, wedge=wedge)
     assert list(rows) == [0]
     assert lo <= edge[0] <= hi
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_band_that_begins_beyond_one_side_of_the_rim_is_read_again_about_the_circle_found(seed):
+    # the map's outline 12 mm off centre and 12 mm large (a frame wall beyond a sunk lid's far rim taken in): on
+    # that side the band begins 4 mm inside the rim, its first bins are the lid and the gap, and the lid's
+    # density read from them puts that side out (read once: 0.9-1.0 % large, the centre 3.4-3.9 mm off)
+    x, y, z = sunk_lid_with_a_blurred_gap(seed, sigma=0.002)
+    grid = height_grid(x, y, z, cell_m=0.01)
+    start = CircleModel(np.array([0.012, 0.0]), RADIUS + 0.012, 0.0, 100)
+    refined = refine_circle_on_points(PointHeights(x, y, z), grid, lambda xy: np.full(len(xy), LID), start)
+    assert abs(refined.radius_m - RADIUS) / RADIUS < 0.003
+    assert np.hypot(*refined.centre) < 0.0015

@@ -452,39 +452,48 @@ def test_deep_sunk_lid_seen_obliquely_keeps_its_diameter(seed):
     assert abs(cover.radius_m / truth["radius_m"] - 1) < 0.005  # was 0.85-0.95 % small
 
 
+def _rim_sectors():
+    """The middles of a 0.3 m lid's 72 rim sectors about the origin, numbered as ``refine_circle_on_points`` does,
+    with their outward normals and angles."""
+    angle = -np.pi + (np.arange(72) + 0.5) * 2 * np.pi / 72
+    outward = np.c_[np.cos(angle), np.sin(angle)]
+    return 0.3 * outward, outward, angle
+
+
 def test_occluded_sectors_face_the_camera_on_a_sunk_lid_only():
-    from manholescan.detect.rim import occluded_sectors
+    from manholescan.detect.rim import occluded_rim
 
     camera = np.array([0.0, -1.0, 1.0])  # 1 m behind the lid's centre along -y, 1 m above the road
+    rim, outward, angle = _rim_sectors()
 
     def flat(xy):
         return np.zeros(len(xy))
 
-    sunk = occluded_sectors(camera, np.zeros(2), 0.3, lambda xy: np.full(len(xy), 0.05), flat)
-    angle = -np.pi + (np.arange(72) + 0.5) * 2 * np.pi / 72
+    sunk = occluded_rim(camera, rim, outward, lambda xy: np.full(len(xy), 0.05), flat)
     assert sunk.any() and np.all(np.sin(angle[sunk]) < 0)  # only the rim's half towards the camera
-    raised = occluded_sectors(camera, np.zeros(2), 0.3, lambda xy: np.full(len(xy), -0.05), flat)
+    raised = occluded_rim(camera, rim, outward, lambda xy: np.full(len(xy), -0.05), flat)
     assert not raised.any()
 
 
 def test_shadowed_sectors_face_away_from_the_camera_on_a_raised_lid_only():
-    from manholescan.detect.rim import shadowed_sectors
+    from manholescan.detect.rim import shadowed_rim
 
     camera = np.array([0.0, -1.0, 1.0])  # 1 m behind the lid's centre along -y, 1 m above the road
+    rim, outward, angle = _rim_sectors()
 
     def flat(xy):
         return np.zeros(len(xy))
 
-    raised = shadowed_sectors(camera, np.zeros(2), 0.3, lambda xy: np.full(len(xy), 0.05), flat, reach_m=0.01)
-    angle = -np.pi + (np.arange(72) + 0.5) * 2 * np.pi / 72
-    outward = np.c_[np.cos(angle), np.sin(angle)]
-    away = np.einsum("ij,ij->i", outward, camera[:2] - 0.3 * outward) < 0
+    def shadowed(lift_m, reach_m):
+        return shadowed_rim(camera, rim, outward, lambda xy: np.full(len(xy), lift_m), flat, reach_m=reach_m)
+
+    raised = shadowed(0.05, 0.01)
+    away = np.einsum("ij,ij->i", outward, camera[:2] - rim) < 0
     assert raised.any() and np.all(away[raised])  # only where the rim faces away from the camera
     # the shadow beyond the far rim: 5 cm lift x 1.3 m out / 0.95 m above the lid = 6.8 cm
     assert raised[np.argmin(np.abs(angle - np.pi / 2))]
-    assert not shadowed_sectors(camera, np.zeros(2), 0.3, lambda xy: np.full(len(xy), 0.05), flat, reach_m=0.07).any()
-    sunk = shadowed_sectors(camera, np.zeros(2), 0.3, lambda xy: np.full(len(xy), -0.05), flat, reach_m=0.01)
-    assert not sunk.any()
+    assert not shadowed(0.05, 0.07).any()
+    assert not shadowed(-0.05, 0.01).any()
 
 
 @pytest.mark.parametrize("seed", [5, 6])

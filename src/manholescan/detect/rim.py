@@ -74,9 +74,8 @@ class PointHeights:
 def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, circle: CircleModel, *,
                             band_m: float = 0.02, tolerance_m: float = 0.01, top_m: float = 0.003,
                             stop_share: float = 0.25, bin_m: float = 0.002, sectors: int = 72,
-                            inner_bins: int = 5, skip: np.ndarray | None = None,
-                            noise_sigmas: float = 3.0, inward_m: float = 0.0,
-                            road_step=None, shadowed: np.ndarray | None = None) -> CircleModel:
+                            inner_bins: int = 5, skip_at=None, noise_sigmas: float = 3.0, inward_m: float = 0.0,
+                            road_step=None, shadowed_at=None) -> CircleModel:
     """Sub-cell rim: per angular sector, how far the lid's top surface reaches; a circle through those edges.
 
     ``lid_height(xy)`` is the lid plane in the points' height frame. In each sector, of the points within
@@ -101,18 +100,46 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     E = sqrt(a^2 + (b^2 - a^2) n / n_inner) for a wedge, at most the band's outer end. Depth noise moves
     points both ways along the rim and keeps their number, so this extent is not pushed outwards as the
     farthest lid point is (sectors without that density use it).
-    Sectors with too few points, and those ``skip`` marks (``sectors`` booleans: where the road's edge
-    hides the lid's rim from the camera), keep no edge; those ``shadowed`` marks (a raised lid's far rim,
-    ``shadowed_rim``) end where their lid points do, with nothing seen beyond. Fewer than a third of the
-    sectors with an edge returns the input circle. ``inward_m`` widens the band inwards (a circle found
-    on a smoothed map, where a sunk lid's gap and frame blur into its outline, may lie that much outside
-    the rim).
+    Sectors with too few points, and those ``skip_at(rim_xy, outward)`` marks (where the road's edge
+    hides the lid's rim from the camera, ``occluded_rim``), keep no edge; those ``shadowed_at`` marks (a
+    raised lid's far rim, ``shadowed_rim``) end where their lid points do, with nothing seen beyond. Fewer
+    than a third of the sectors with an edge returns the input circle. ``inward_m`` widens the band
+    inwards (a circle found on a smoothed map, where a sunk lid's gap and frame blur into its outline, may
+    lie that much outside the rim).
+    Where the lid ends within the first ``inner_bins`` in an eighth of the sectors or more, the band began
+    at or beyond the rim there and its first bins are not the lid's density: the rim is read once more
+    about the circle found (without ``inward_m``). A map outline that took in the frame's wall beyond a
+    sunk lid's far rim, seen face-on at the lid's level, puts the band there (``_refine_twice``).
     """
+    return _refine_twice(lambda model, inward: _refine_circle_once(
+        points, grid, lid_height, model, band_m=band_m, tolerance_m=tolerance_m, top_m=top_m,
+        stop_share=stop_share, bin_m=bin_m, sectors=sectors, inner_bins=inner_bins, skip_at=skip_at,
+        noise_sigmas=noise_sigmas, inward_m=inward, road_step=road_step, shadowed_at=shadowed_at),
+        circle, inward_m, sectors)
+
+
+def _refine_twice(refine_once, model, inward_m: float, sectors: int):
+    """``refine_once(model, inward_m) -> (refined, past_rim)``, again about its result (without ``inward_m``) where
+    ``past_rim``, the sectors or strips whose lid ended within the band's first bins, is an eighth of ``sectors``
+    or more (``refine_circle_on_points``; two sunk lids of the seed-555 standard set, their map circles 1-1.5 cm
+    off centre: diameters 1.2-1.6 % large, 0.2-0.3 % now)."""
+    refined, past_rim = refine_once(model, inward_m)
+    if refined is not model and past_rim >= max(sectors // 8, 1):
+        refined, _ = refine_once(refined, 0.0)
+    return refined
+
+
+def _refine_circle_once(points: PointHeights, grid: HeightGrid, lid_height, circle: CircleModel, *, band_m: float,
+                        tolerance_m: float, top_m: float, stop_share: float, bin_m: float, sectors: int,
+                        inner_bins: int, skip_at, noise_sigmas: float, inward_m: float, road_step,
+                        shadowed_at) -> tuple[CircleModel, int]:
+    """One reading of the rim about ``circle`` (``refine_circle_on_points``): the circle and the sectors whose lid
+    ended within the band's first bins."""
     lo_m = circle.radius_m - band_m - inward_m
     cells = disk_cells(grid, circle.centre, circle.radius_m + band_m + grid.cell_m,
                         inner=lo_m - _DEEPER_M - grid.cell_m)
     if len(cells) == 0:
-        return circle
+        return circle, 0
     near = _points_of_cells(grid, cells)
     # by column (a boolean mask of 1-D arrays costs less than one of (K, 2) rows)
     dx, dy = points.x[near] - circle.centre[0], points.y[near] - circle.centre[1]
@@ -125,17 +152,20 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
                               tolerance_m=tolerance_m, top_m=top_m, noise_sigmas=noise_sigmas,
                               road_step=road_step, stop_share=stop_share)
     sector = ((np.arctan2(dy, dx) + np.pi) / (2 * np.pi) * sectors).astype(int) % sectors
-    rows, edge_r = _lid_extents(r, sector, lid, on_top, sectors, lo_m, circle.radius_m + band_m, bin_m=bin_m,
-                                stop_share=stop_share, inner_bins=inner_bins, skip=skip, wedge=True,
-                                shadowed=shadowed)
+    rim_xy, outward = _sector_rim(circle.centre, circle.radius_m, sectors)
+    skip = None if skip_at is None else skip_at(rim_xy, outward)
+    shadowed = None if shadowed_at is None else shadowed_at(rim_xy, outward)
+    rows, edge_r, past_rim = _lid_extents(r, sector, lid, on_top, sectors, lo_m, circle.radius_m + band_m,
+                                          bin_m=bin_m, stop_share=stop_share, inner_bins=inner_bins, skip=skip,
+                                          wedge=True, shadowed=shadowed)
     angle = -np.pi + (rows + 0.5) * 2 * np.pi / sectors
     edges = circle.centre + edge_r[:, None] * np.c_[np.cos(angle), np.sin(angle)]
     if len(edges) < sectors // 3:
-        return circle
+        return circle, past_rim
     refined = CircleModel.from_estimate(edges)
     if refined is None or abs(refined.radius_m - circle.radius_m) > band_m + inward_m:
-        return circle
-    return refined
+        return circle, past_rim
+    return refined, past_rim
 
 
 @dataclass(frozen=True)
@@ -197,12 +227,26 @@ def refine_rectangle_on_points(points: PointHeights, grid: HeightGrid, lid_heigh
     see (the road's edge over a sunk lid), ``shadowed_at(rim_xy, outward)`` those a raised lid's shadow
     follows (``shadowed_rim``). The rectangle is then refit to those edges
     (``RectangleModel.refit``); fewer than a third of the strips with an edge, or a side that moves by
-    more than the band, returns ``rect``.
+    more than the band, returns ``rect``. Where the lid ends within the first ``inner_bins`` in an eighth of
+    the strips or more, the rim is read once more about the rectangle found, as a circle's is.
     """
+    total = int(rectangle_strips(rect).count.sum())
+    return _refine_twice(lambda model, inward: _refine_rectangle_once(
+        points, grid, lid_height, model, band_m=band_m, tolerance_m=tolerance_m, top_m=top_m,
+        stop_share=stop_share, bin_m=bin_m, inner_bins=inner_bins, skip_at=skip_at, noise_sigmas=noise_sigmas,
+        inward_m=inward, road_step=road_step, shadowed_at=shadowed_at), rect, inward_m, total)
+
+
+def _refine_rectangle_once(points: PointHeights, grid: HeightGrid, lid_height, rect: RectangleModel, *,
+                           band_m: float, tolerance_m: float, top_m: float, stop_share: float, bin_m: float,
+                           inner_bins: int, skip_at, noise_sigmas: float, inward_m: float, road_step,
+                           shadowed_at) -> tuple[RectangleModel, int]:
+    """One reading of the rim about ``rect`` (``refine_rectangle_on_points``): the rectangle and the strips whose lid
+    ended within the band's first bins."""
     strips = rectangle_strips(rect)
     total = int(strips.count.sum())
     if total == 0:
-        return rect
+        return rect, 0
     reach = float(np.hypot(strips.offset_m[0], strips.offset_m[1])) + band_m + grid.cell_m
     cells = disk_cells(grid, rect.centre, reach)
     # the cells along the outline, each with the side it lies nearest beyond (or least inside) and its strip
@@ -216,7 +260,7 @@ def refine_rectangle_on_points(points: PointHeights, grid: HeightGrid, lid_heigh
     on = ((beyond >= lo_m - _DEEPER_M - grid.cell_m) & (beyond <= band_m + grid.cell_m)
           & (index >= 0) & (index < strips.count[side]))
     if not on.any():
-        return rect
+        return rect, 0
     strip_of_cell = np.full(grid.count.size + 1, -1, dtype=np.int64)
     strip_of_cell[cells[on, 0] * grid.count.shape[1] + cells[on, 1]] = strips.first[side[on]] + index[on]
     near = _points_of_cells(grid, cells[on])
@@ -234,17 +278,18 @@ def refine_rectangle_on_points(points: PointHeights, grid: HeightGrid, lid_heigh
     rim_xy, outward = strips.rim(), strips.normal[strips.side]
     skip = None if skip_at is None else skip_at(rim_xy, outward)
     shadowed = None if shadowed_at is None else shadowed_at(rim_xy, outward)
-    kept, edge = _lid_extents(beyond, strip, lid, on_top, total, lo_m, band_m, bin_m=bin_m, stop_share=stop_share,
-                              inner_bins=inner_bins, skip=skip, wedge=False, shadowed=shadowed)
+    kept, edge, past_rim = _lid_extents(beyond, strip, lid, on_top, total, lo_m, band_m, bin_m=bin_m,
+                                        stop_share=stop_share, inner_bins=inner_bins, skip=skip, wedge=False,
+                                        shadowed=shadowed)
     if len(kept) < total // 3:
-        return rect
+        return rect, past_rim
     side = strips.side[kept]
     edges = (rect.centre + (strips.offset_m[side] + edge)[:, None] * strips.normal[side]
              + strips.middle_m[kept, None] * strips.tangent[side])
     refined = rect.refit(edges, min_per_side=3)
     if refined is rect or max(abs(a - b) for a, b in zip(refined.sides_m, rect.sides_m)) > 2 * (band_m + inward_m):
-        return rect
-    return refined
+        return rect, past_rim
+    return refined, past_rim
 
 
 def _points_of_cells(grid: HeightGrid, cells: np.ndarray) -> np.ndarray:
@@ -322,10 +367,11 @@ def _lid_scatter(inner: np.ndarray, deeper: np.ndarray, stop_share: float) -> fl
 def _lid_extents(r: np.ndarray, sector: np.ndarray, lid: np.ndarray, on_top_point: np.ndarray, sectors: int,
                  lo_m: float, hi_m: float, *, bin_m: float, stop_share: float, inner_bins: int,
                  skip: np.ndarray | None, wedge: bool,
-                 shadowed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                 shadowed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, int]:
     """Per sector (or strip), where the lid ends along ``r`` (outwards, binned from ``lo_m`` to ``hi_m``).
 
-    Returns the sectors with an edge and the edge's ``r`` (see ``refine_circle_on_points``); ``wedge``:
+    Returns the sectors with an edge, the edge's ``r`` (see ``refine_circle_on_points``) and how many sectors
+    (not skipped, with five lid points or more) end the lid within the first ``inner_bins``; ``wedge``:
     the sector widens outwards (a circle's), else a strip of constant width (a side's). ``shadowed``
     (booleans per sector): the camera's rays over the rim meet nothing within the band beyond it (a raised
     lid's far side), so where the lid's points end with next to none beyond them is the rim, with no
@@ -374,6 +420,10 @@ def _lid_extents(r: np.ndarray, sector: np.ndarray, lid: np.ndarray, on_top_poin
     if (keep & confirmed).sum() >= sectors // 3:
         keep &= confirmed
     rows = np.flatnonzero(keep)
+    # where the lid ends among the bins taken as its density, the band began at or beyond the rim
+    past_rim = has & (counts_on >= 5) & (stop < inner_bins)
+    if skip is not None:
+        past_rim &= ~skip
     # the extent of the lid's top surface from its point count
     # up to and with the stop bin, where the rim's bin holds the gap's first points; up to the last lid bin
     # where a hidden stretch of gap lies between (the stop bin is then the frame's wall, not the rim)
@@ -390,28 +440,7 @@ def _lid_extents(r: np.ndarray, sector: np.ndarray, lid: np.ndarray, on_top_poin
         np.maximum.at(far, key[lid], r[lid])
         last_far = far.reshape(sectors, nb)[rows[sparse], last[rows[sparse]]]
         edge_r[sparse] = np.where(np.isfinite(last_far), last_far, bins[last[rows[sparse]]])
-    return rows, edge_r
-
-
-def occluded_sectors(camera: np.ndarray, centre: np.ndarray, radius_m: float, depth_at, road_at, *,
-                     sectors: int = 72, limit_m: float = 0.003) -> np.ndarray:
-    """Sectors of a sunk lid's rim (numbered as ``refine_circle_on_points`` does) that the road's edge hides.
-
-    ``depth_at(xy)`` is how far the lid lies below the road at rim points xy (> 0 sunk) and
-    ``road_at(xy)`` the road's height there, in the camera's height frame. A ray over the near edge of a
-    sunk lid descends H/D (camera height over the road H, horizontal distance D) and meets the lid a
-    further depth D / H inwards: over ``limit_m`` of the lid is not seen, and its visible edge is not the rim.
-    """
-    rim, outward = _sector_rim(centre, radius_m, sectors)
-    return occluded_rim(camera, rim, outward, depth_at, road_at, limit_m=limit_m)
-
-
-def shadowed_sectors(camera: np.ndarray, centre: np.ndarray, radius_m: float, lift_at, road_at, *,
-                     reach_m: float, sectors: int = 72) -> np.ndarray:
-    """Sectors of a raised lid's rim (numbered as ``refine_circle_on_points`` does) that its shadow follows
-    (``shadowed_rim``)."""
-    rim, outward = _sector_rim(centre, radius_m, sectors)
-    return shadowed_rim(camera, rim, outward, lift_at, road_at, reach_m=reach_m)
+    return rows, edge_r, int(past_rim.sum())
 
 
 def _sector_rim(centre: np.ndarray, radius_m: float, sectors: int) -> tuple[np.ndarray, np.ndarray]:
@@ -439,7 +468,13 @@ def shadowed_rim(camera: np.ndarray, rim: np.ndarray, outward: np.ndarray, lift_
 
 def occluded_rim(camera: np.ndarray, rim: np.ndarray, outward: np.ndarray, depth_at, road_at, *,
                  limit_m: float = 0.003) -> np.ndarray:
-    """Which rim points (K, 2), of outward normals ``outward``, the road's edge hides from the camera (``occluded_sectors``)."""
+    """Which rim points (K, 2), of outward normals ``outward``, the road's edge hides from the camera.
+
+    ``depth_at(xy)`` is how far the lid lies below the road at rim points xy (> 0 sunk) and
+    ``road_at(xy)`` the road's height there, in the camera's height frame. A ray over the near edge of a
+    sunk lid descends H/D (camera height over the road H, horizontal distance D) and meets the lid a
+    further depth D / H inwards: over ``limit_m`` of the lid is not seen, and its visible edge is not the rim.
+    """
     towards = camera[:2] - rim
     distance = np.hypot(towards[:, 0], towards[:, 1])
     above = np.maximum(camera[2] - road_at(rim), 1e-6)

@@ -19,8 +19,8 @@ from .._checks import check_points
 from .._stats import median, robust_sigma
 from ..config import Config
 from ..detect.kerb import kerb_step
-from ..detect.rim import (PointHeights, edge_midpoints, occluded_rim, occluded_sectors, refine_circle_on_points,
-                          refine_rectangle_on_points, rim_coverage_deg, shadowed_rim, shadowed_sectors)
+from ..detect.rim import (PointHeights, edge_midpoints, occluded_rim, refine_circle_on_points, refine_rectangle_on_points,
+                          rim_coverage_deg, shadowed_rim)
 from ..detect.ring import (RingVote, block_any, block_sum, outline_distance, refine_step_circle, refine_trough_circle,
                            strongest_ring, strongest_square, strongest_step_ring, strongest_trough_ring)
 from ..detect.shapes import CircleModel, RectangleModel
@@ -207,9 +207,17 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         return road.at(xy) + lid_plane.at(xy)
 
     shadow_m = cell  # a shadow of a cell or more beyond the rim (whether the lid ends there, its points tell)
+    skip_at = shadowed_at = None  # the rim points the camera does not see, or sees a raised lid's shadow beyond
+    if points is not None and points.camera is not None:
+        def skip_at(rim_xy: np.ndarray, outward: np.ndarray) -> np.ndarray:
+            return occluded_rim(points.camera, rim_xy, outward, road_step, road_level)
+
+        def shadowed_at(rim_xy: np.ndarray, outward: np.ndarray) -> np.ndarray:
+            return shadowed_rim(points.camera, rim_xy, outward, lid_plane.at, road_level, reach_m=shadow_m)
+
     rim = {"tolerance_m": max(0.01, cfg.robust_lid_tolerance_m), "top_m": cfg.robust_rim_top_m,
            "stop_share": cfg.robust_rim_stop_share, "noise_sigmas": cfg.robust_noise_sigmas, "inward_m": blur_m,
-           "road_step": road_step}
+           "road_step": road_step, "skip_at": skip_at, "shadowed_at": shadowed_at}
     circle = CircleModel.from_estimate(edges) if len(edges) >= 10 else None
     shape, outline_xy = "irregular", None
     if circle is not None:
@@ -232,13 +240,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
         )
         if is_circle:
             if points is not None:
-                skip = shadowed = None
-                if points.camera is not None:
-                    skip = occluded_sectors(points.camera, circle.centre, circle.radius_m, road_step, road_level)
-                    shadowed = shadowed_sectors(points.camera, circle.centre, circle.radius_m, lid_plane.at,
-                                                road_level, reach_m=shadow_m)
-                circle = refine_circle_on_points(points, whole, lid_level, circle, skip=skip, shadowed=shadowed,
-                                                 **rim)
+                circle = refine_circle_on_points(points, whole, lid_level, circle, **rim)
                 circle_xy = circle.centre + circle.radius_m * np.c_[np.cos(theta), np.sin(theta)]
             shape, outline_xy = "circle", circle_xy
             partial = bool(seen_frac.mean() < 0.95)
@@ -255,17 +257,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
             if min(fitted.sides_m) >= 0.9 * short_side:
                 rect = fitted
             if points is not None:
-                skip_at = shadowed_at = None
-                if points.camera is not None:
-                    def skip_at(rim_xy: np.ndarray, outward: np.ndarray) -> np.ndarray:
-                        return occluded_rim(points.camera, rim_xy, outward, road_step, road_level)
-
-                    def shadowed_at(rim_xy: np.ndarray, outward: np.ndarray) -> np.ndarray:
-                        return shadowed_rim(points.camera, rim_xy, outward, lid_plane.at, road_level,
-                                            reach_m=shadow_m)
-
-                rect = refine_rectangle_on_points(points, whole, lid_level, rect, skip_at=skip_at,
-                                                  shadowed_at=shadowed_at, **rim)
+                rect = refine_rectangle_on_points(points, whole, lid_level, rect, **rim)
             shape, outline_xy = "square", rect.corners
             ij = whole.cells_of(rect.corners)
             inside_grid = (ij >= 0).all(axis=1) & (ij < np.array(whole.count.shape)).all(axis=1)
