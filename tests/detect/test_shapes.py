@@ -1,8 +1,9 @@
-"""Outline models: the least-squares rectangle against the minimum-area one."""
+"""Outline models: the least-squares rectangle against the minimum-area one; the circle with stray edges."""
 
 import numpy as np
+import pytest
 
-from manholescan.detect.shapes import RectangleModel
+from manholescan.detect.shapes import CircleModel, RectangleModel
 
 
 def outline(side_m, angle_deg, centre, rng, *, per_side=60, jitter_m=0.004):
@@ -52,3 +53,40 @@ def test_extent_and_shrunk_in_the_rectangles_own_frame():
     inner = rect.shrunk(0.05)
     assert np.allclose(inner.sides_m, (0.7, 0.4)) and np.allclose(inner.centre, rect.centre)
     assert abs(inner.angle_rad - rect.angle_rad) < 1e-12
+
+
+def _half_rim_with_strays(seed):
+    """Edges of a 0.305 m circle over half its round (the near side), 1.5 mm of scatter, and three edges 12-14 mm
+    out on the far side (std scene_0182: a flush lid whose far gap is hidden, noise ending sectors on the frame)."""
+    rng = np.random.default_rng(seed)
+    angle = np.radians(np.arange(-177.5, 0.0, 5.0))
+    radius = 0.305 + rng.normal(0.0, 0.0015, len(angle))
+    stray = np.radians([7.0, 17.0, 98.0])
+    angle, radius = np.r_[angle, stray], np.r_[radius, 0.305 + np.array([0.012, 0.013, 0.014])]
+    return np.c_[np.cos(angle), np.sin(angle)] * radius[:, None]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_few_stray_edges_opposite_a_half_rim_do_not_pull_the_circle(seed):
+    edges = _half_rim_with_strays(seed)
+    rim_only = CircleModel.from_estimate(edges[:-3])
+    robust = CircleModel.from_estimate(edges, strays=0.15)
+    assert robust.inliers == len(edges) - 3
+    assert np.allclose(robust.centre, rim_only.centre) and robust.radius_m == pytest.approx(rim_only.radius_m)
+    assert abs(robust.radius_m / 0.305 - 1) < 0.004 and np.hypot(*robust.centre) < 0.003
+    # without the strays option the three pull the fit (it absorbs them: their residuals look like the rest's)
+    plain = CircleModel.from_estimate(edges)
+    assert plain.inliers == len(edges) and plain.radius_m - rim_only.radius_m > 0.0015
+
+
+def test_strays_leave_a_clean_rim_alone_and_keep_every_point_when_too_many_are_off():
+    rng = np.random.default_rng(3)
+    angle = np.radians(np.arange(0.0, 360.0, 5.0))
+    clean = np.c_[np.cos(angle), np.sin(angle)] * (0.3 + rng.normal(0.0, 0.0015, len(angle)))[:, None]
+    a, b = CircleModel.from_estimate(clean), CircleModel.from_estimate(clean, strays=0.15)
+    assert np.allclose(a.centre, b.centre) and a.radius_m == pytest.approx(b.radius_m)
+    # a third of the edges on another circle 2 cm larger: not strays (over the share), every edge is fit
+    two = clean.copy()
+    two[::3] *= 0.32 / 0.3
+    mixed = CircleModel.from_estimate(two, strays=0.15, rounds=0)
+    assert mixed.inliers == len(two)

@@ -75,7 +75,8 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
                             band_m: float = 0.02, tolerance_m: float = 0.01, top_m: float = 0.003,
                             stop_share: float = 0.25, bin_m: float = 0.002, sectors: int = 72,
                             inner_bins: int = 5, skip_at=None, noise_sigmas: float = 3.0, inward_m: float = 0.0,
-                            road_step=None, shadowed_at=None) -> CircleModel:
+                            road_step=None, shadowed_at=None, stray_share: float = 0.15,
+                            stray_m: float = 0.008) -> CircleModel:
     """Sub-cell rim: per angular sector, how far the lid's top surface reaches; a circle through those edges.
 
     ``lid_height(xy)`` is the lid plane in the points' height frame. In each sector, of the points within
@@ -103,7 +104,10 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     Sectors with too few points, and those ``skip_at(rim_xy, outward)`` marks (where the road's edge
     hides the lid's rim from the camera, ``occluded_rim``), keep no edge; those ``shadowed_at`` marks (a
     raised lid's far rim, ``shadowed_rim``) end where their lid points do, with nothing seen beyond. Fewer
-    than a third of the sectors with an edge returns the input circle. ``inward_m`` widens the band
+    than a third of the sectors with an edge returns the input circle. The circle through the edges may
+    leave out up to ``stray_share`` of them, those ``stray_m`` or more off the circle that fits the rest
+    (``CircleModel.from_estimate``'s strays: beyond a near-flush lid's far rim, where the gap is hidden,
+    noise on the frame at the lid's level ends a few sectors a cm out). ``inward_m`` widens the band
     inwards (a circle found on a smoothed map, where a sunk lid's gap and frame blur into its outline, may
     lie that much outside the rim).
     Where the lid ends within the first ``inner_bins`` in an eighth of the sectors or more, the band began
@@ -114,8 +118,8 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
     return _refine_twice(lambda model, inward: _refine_circle_once(
         points, grid, lid_height, model, band_m=band_m, tolerance_m=tolerance_m, top_m=top_m,
         stop_share=stop_share, bin_m=bin_m, sectors=sectors, inner_bins=inner_bins, skip_at=skip_at,
-        noise_sigmas=noise_sigmas, inward_m=inward, road_step=road_step, shadowed_at=shadowed_at),
-        circle, inward_m, sectors)
+        noise_sigmas=noise_sigmas, inward_m=inward, road_step=road_step, shadowed_at=shadowed_at,
+        stray_share=stray_share, stray_m=stray_m), circle, inward_m, sectors)
 
 
 def _refine_twice(refine_once, model, inward_m: float, sectors: int):
@@ -132,7 +136,7 @@ def _refine_twice(refine_once, model, inward_m: float, sectors: int):
 def _refine_circle_once(points: PointHeights, grid: HeightGrid, lid_height, circle: CircleModel, *, band_m: float,
                         tolerance_m: float, top_m: float, stop_share: float, bin_m: float, sectors: int,
                         inner_bins: int, skip_at, noise_sigmas: float, inward_m: float, road_step,
-                        shadowed_at) -> tuple[CircleModel, int]:
+                        shadowed_at, stray_share: float, stray_m: float) -> tuple[CircleModel, int]:
     """One reading of the rim about ``circle`` (``refine_circle_on_points``): the circle and the sectors whose lid
     ended within the band's first bins."""
     lo_m = circle.radius_m - band_m - inward_m
@@ -162,7 +166,7 @@ def _refine_circle_once(points: PointHeights, grid: HeightGrid, lid_height, circ
     edges = circle.centre + edge_r[:, None] * np.c_[np.cos(angle), np.sin(angle)]
     if len(edges) < sectors // 3:
         return circle, past_rim
-    refined = CircleModel.from_estimate(edges)
+    refined = CircleModel.from_estimate(edges, strays=stray_share, stray_m=stray_m)
     if refined is None or abs(refined.radius_m - circle.radius_m) > band_m + inward_m:
         return circle, past_rim
     return refined, past_rim

@@ -21,13 +21,19 @@ class CircleModel:
 
     @classmethod
     def from_estimate(cls, xy: np.ndarray, *, iterations: int = 20, trim_sigma: float = 3.0,
-                      rounds: int = 3, floor_m: float = 0.005) -> CircleModel | None:
+                      rounds: int = 3, floor_m: float = 0.005, strays: float = 0.0,
+                      stray_m: float = 0.008) -> CircleModel | None:
         """Geometric least-squares circle (Kasa start, Gauss-Newton), refit without outlying points.
 
         Each of ``rounds`` refits drops the points farther from the circle than ``trim_sigma`` robust
         sigmas (1.4826 x the median absolute residual) or ``floor_m``, whichever is larger, so a few
         stray edges (a bump of the region, a piece of frame) cannot pull the circle. The RMS reported is
         over the points kept. Returns None for fewer than 3 points or a degenerate (collinear) set.
+        ``strays`` (a share, 0 for none): up to that share of the points may be strays with leverage (on
+        one side of an arc seen over half its round, a few edges a cm out pull the fit until their residuals
+        look like the rest's). The fit then starts without the points farther than ``trim_sigma`` sigmas
+        or ``stray_m`` from the circle through three of them that fits the rest best (least trimmed
+        squares, ``_least_trimmed_circle``), if they are no more than that share.
         """
         pts = np.asarray(xy, dtype=np.float64)
         if len(pts) < 3:
@@ -36,6 +42,10 @@ class CircleModel:
         if model is None:
             return None
         keep = np.ones(len(pts), dtype=bool)
+        if strays > 0 and len(pts) >= 10:
+            keep = _without_strays(pts, model, strays, trim_sigma, stray_m)
+            if not keep.all():
+                model = _fit_circle(pts[keep], iterations) or model
         for _ in range(rounds):
             residual = np.abs(np.linalg.norm(pts - model[0], axis=1) - model[1])
             limit = max(trim_sigma * 1.4826 * median(residual[keep]), floor_m)
@@ -46,6 +56,47 @@ class CircleModel:
             model = _fit_circle(pts[keep], iterations) or model
         residual = np.linalg.norm(pts[keep] - model[0], axis=1) - model[1]
         return cls(model[0], float(model[1]), float(np.sqrt(np.mean(residual**2))), int(keep.sum()))
+
+
+def _without_strays(pts: np.ndarray, model: tuple[np.ndarray, float], strays: float, trim_sigma: float,
+                    stray_m: float) -> np.ndarray:
+    """Which points to fit (booleans): all, or all but those far off the least-trimmed circle, if at most ``strays`` of them."""
+    centre, radius, kept = _least_trimmed_circle(pts, model, 1.0 - strays)
+    residual = np.abs(np.linalg.norm(pts - centre, axis=1) - radius)
+    keep = residual <= max(trim_sigma * kept, stray_m)
+    if (~keep).sum() > strays * len(pts):
+        return np.ones(len(pts), dtype=bool)
+    return keep
+
+
+def _least_trimmed_circle(pts: np.ndarray, model: tuple[np.ndarray, float],
+                          share: float) -> tuple[np.ndarray, float, float]:
+    """Of ``model`` and the circles through every point and the two a third and two thirds round from it (in
+    angle about the points' mean), the one whose ``share`` of smallest squared residuals sums least, with their RMS.
+
+    Deterministic: the candidates follow from the points' order round their mean, not from random draws.
+    """
+    n = len(pts)
+    mean = pts.mean(axis=0)
+    local = pts - mean
+    order = np.argsort(np.arctan2(local[:, 1], local[:, 0]))
+    first = np.arange(n)
+    a, b, c = (local[order[(first + k * n // 3) % n]] for k in range(3))
+    # the circle through a, b, c in closed form (the perpendicular bisectors' intersection)
+    d = 2.0 * (a[:, 0] * (b[:, 1] - c[:, 1]) + b[:, 0] * (c[:, 1] - a[:, 1]) + c[:, 0] * (a[:, 1] - b[:, 1]))
+    sa, sb, sc = (a**2).sum(axis=1), (b**2).sum(axis=1), (c**2).sum(axis=1)
+    fine = np.abs(d) > 1e-12
+    d = np.where(fine, d, 1.0)
+    ux = (sa * (b[:, 1] - c[:, 1]) + sb * (c[:, 1] - a[:, 1]) + sc * (a[:, 1] - b[:, 1])) / d
+    uy = (sa * (c[:, 0] - b[:, 0]) + sb * (a[:, 0] - c[:, 0]) + sc * (b[:, 0] - a[:, 0])) / d
+    centres = np.vstack([model[0] - mean, np.c_[ux, uy][fine]])
+    radii = np.r_[model[1], np.hypot(a[fine, 0] - ux[fine], a[fine, 1] - uy[fine])]
+    h = max(3, int(np.ceil(share * n)))
+    squared = (np.hypot(local[None, :, 0] - centres[:, None, 0], local[None, :, 1] - centres[:, None, 1])
+               - radii[:, None]) ** 2
+    trimmed = np.partition(squared, h - 1, axis=1)[:, :h].sum(axis=1)
+    best = int(np.argmin(trimmed))
+    return centres[best] + mean, float(radii[best]), float(np.sqrt(trimmed[best] / h))
 
 
 def _solve_normal(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
