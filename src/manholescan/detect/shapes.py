@@ -60,10 +60,11 @@ class CircleModel:
 
 def _without_strays(pts: np.ndarray, model: tuple[np.ndarray, float], strays: float, trim_sigma: float,
                     stray_m: float) -> np.ndarray:
-    """Which points to fit (booleans): all, or all but those far off the least-trimmed circle, if at most ``strays`` of them."""
-    centre, radius, kept = _least_trimmed_circle(pts, model, 1.0 - strays)
+    """Which points to fit (booleans): all, or all but those far off the least-trimmed circle where they are at
+    most ``strays`` of them."""
+    centre, radius, sigma = _least_trimmed_circle(pts, model, 1.0 - strays)
     residual = np.abs(np.linalg.norm(pts - centre, axis=1) - radius)
-    keep = residual <= max(trim_sigma * kept, stray_m)
+    keep = residual <= max(trim_sigma * sigma, stray_m)
     if (~keep).sum() > strays * len(pts):
         return np.ones(len(pts), dtype=bool)
     return keep

@@ -19,8 +19,8 @@ from .._checks import check_points
 from .._stats import median, robust_sigma
 from ..config import Config
 from ..detect.kerb import kerb_step
-from ..detect.rim import (PointHeights, edge_midpoints, occluded_rim, refine_circle_on_points, refine_rectangle_on_points,
-                          rim_coverage_deg, shadowed_rim)
+from ..detect.rim import (PointHeights, edge_midpoints, occluded_rim, refine_circle_on_points,
+                          refine_rectangle_on_points, rim_coverage_deg, shadowed_rim)
 from ..detect.ring import (RingVote, block_any, block_sum, outline_distance, refine_step_circle, refine_trough_circle,
                            strongest_ring, strongest_square, strongest_step_ring, strongest_trough_ring)
 from ..detect.shapes import CircleModel, RectangleModel
