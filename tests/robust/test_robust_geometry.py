@@ -453,11 +453,12 @@ def test_deep_sunk_lid_seen_obliquely_keeps_its_diameter(seed):
 
 
 def _rim_sectors():
-    """The middles of a 0.3 m lid's 72 rim sectors about the origin, numbered as ``refine_circle_on_points`` does,
+    """The middles of a 0.3 m lid's 72 rim sectors about the origin (as ``refine_circle_on_points`` reads them),
     with their outward normals and angles."""
-    angle = -np.pi + (np.arange(72) + 0.5) * 2 * np.pi / 72
-    outward = np.c_[np.cos(angle), np.sin(angle)]
-    return 0.3 * outward, outward, angle
+    from manholescan.detect.rim import _sector_rim
+
+    rim, outward = _sector_rim(np.zeros(2), 0.3, 72)
+    return rim, outward, np.arctan2(outward[:, 1], outward[:, 0])
 
 
 def test_occluded_sectors_face_the_camera_on_a_sunk_lid_only():

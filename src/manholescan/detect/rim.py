@@ -119,31 +119,31 @@ def refine_circle_on_points(points: PointHeights, grid: HeightGrid, lid_height, 
         points, grid, lid_height, model, band_m=band_m, tolerance_m=tolerance_m, top_m=top_m,
         stop_share=stop_share, bin_m=bin_m, sectors=sectors, inner_bins=inner_bins, skip_at=skip_at,
         noise_sigmas=noise_sigmas, inward_m=inward, road_step=road_step, shadowed_at=shadowed_at,
-        stray_share=stray_share, stray_m=stray_m), circle, inward_m, sectors)
+        stray_share=stray_share, stray_m=stray_m), circle, inward_m)
 
 
-def _refine_twice(refine_once, model, inward_m: float, sectors: int):
-    """``refine_once(model, inward_m) -> (refined, past_rim)``, again about its result (without ``inward_m``) where
-    ``past_rim``, the sectors or strips whose lid ended within the band's first bins, is an eighth of ``sectors``
-    or more (``refine_circle_on_points``; two sunk lids of the seed-555 standard set, their map circles 1-1.5 cm
-    off centre: diameters 1.2-1.6 % large, 0.2-0.3 % now)."""
-    refined, past_rim = refine_once(model, inward_m)
-    if refined is not model and past_rim >= max(sectors // 8, 1):
-        refined, _ = refine_once(refined, 0.0)
+def _refine_twice(refine_once, model, inward_m: float):
+    """``refine_once(model, inward_m) -> (refined, past_rim, looked)``, again about its result (without ``inward_m``)
+    where ``past_rim``, the sectors or strips whose lid ended within the band's first bins, is an eighth of the
+    ``looked`` at or more (``refine_circle_on_points``; two sunk lids of the seed-555 standard set, their map
+    circles 1-1.5 cm off centre: diameters 1.2-1.6 % large, 0.2-0.3 % now)."""
+    refined, past_rim, looked = refine_once(model, inward_m)
+    if refined is not model and past_rim >= max(looked // 8, 1):
+        refined, _, _ = refine_once(refined, 0.0)
     return refined
 
 
 def _refine_circle_once(points: PointHeights, grid: HeightGrid, lid_height, circle: CircleModel, *, band_m: float,
                         tolerance_m: float, top_m: float, stop_share: float, bin_m: float, sectors: int,
                         inner_bins: int, skip_at, noise_sigmas: float, inward_m: float, road_step,
-                        shadowed_at, stray_share: float, stray_m: float) -> tuple[CircleModel, int]:
-    """One reading of the rim about ``circle`` (``refine_circle_on_points``): the circle and the sectors whose lid
-    ended within the band's first bins."""
+                        shadowed_at, stray_share: float, stray_m: float) -> tuple[CircleModel, int, int]:
+    """One reading of the rim about ``circle`` (``refine_circle_on_points``): the circle, the sectors whose lid
+    ended within the band's first bins, and the sectors."""
     lo_m = circle.radius_m - band_m - inward_m
     cells = disk_cells(grid, circle.centre, circle.radius_m + band_m + grid.cell_m,
                         inner=lo_m - _DEEPER_M - grid.cell_m)
     if len(cells) == 0:
-        return circle, 0
+        return circle, 0, sectors
     near = _points_of_cells(grid, cells)
     # by column (a boolean mask of 1-D arrays costs less than one of (K, 2) rows)
     dx, dy = points.x[near] - circle.centre[0], points.y[near] - circle.centre[1]
@@ -165,11 +165,11 @@ def _refine_circle_once(points: PointHeights, grid: HeightGrid, lid_height, circ
     angle = -np.pi + (rows + 0.5) * 2 * np.pi / sectors
     edges = circle.centre + edge_r[:, None] * np.c_[np.cos(angle), np.sin(angle)]
     if len(edges) < sectors // 3:
-        return circle, past_rim
+        return circle, past_rim, sectors
     refined = CircleModel.from_estimate(edges, strays=stray_share, stray_m=stray_m)
     if refined is None or abs(refined.radius_m - circle.radius_m) > band_m + inward_m:
-        return circle, past_rim
-    return refined, past_rim
+        return circle, past_rim, sectors
+    return refined, past_rim, sectors
 
 
 @dataclass(frozen=True)
@@ -234,23 +234,22 @@ def refine_rectangle_on_points(points: PointHeights, grid: HeightGrid, lid_heigh
     more than the band, returns ``rect``. Where the lid ends within the first ``inner_bins`` in an eighth of
     the strips or more, the rim is read once more about the rectangle found, as a circle's is.
     """
-    total = int(rectangle_strips(rect).count.sum())
     return _refine_twice(lambda model, inward: _refine_rectangle_once(
         points, grid, lid_height, model, band_m=band_m, tolerance_m=tolerance_m, top_m=top_m,
         stop_share=stop_share, bin_m=bin_m, inner_bins=inner_bins, skip_at=skip_at, noise_sigmas=noise_sigmas,
-        inward_m=inward, road_step=road_step, shadowed_at=shadowed_at), rect, inward_m, total)
+        inward_m=inward, road_step=road_step, shadowed_at=shadowed_at), rect, inward_m)
 
 
 def _refine_rectangle_once(points: PointHeights, grid: HeightGrid, lid_height, rect: RectangleModel, *,
                            band_m: float, tolerance_m: float, top_m: float, stop_share: float, bin_m: float,
                            inner_bins: int, skip_at, noise_sigmas: float, inward_m: float, road_step,
-                           shadowed_at) -> tuple[RectangleModel, int]:
-    """One reading of the rim about ``rect`` (``refine_rectangle_on_points``): the rectangle and the strips whose lid
-    ended within the band's first bins."""
+                           shadowed_at) -> tuple[RectangleModel, int, int]:
+    """One reading of the rim about ``rect`` (``refine_rectangle_on_points``): the rectangle, the strips whose lid
+    ended within the band's first bins, and the strips."""
     strips = rectangle_strips(rect)
     total = int(strips.count.sum())
     if total == 0:
-        return rect, 0
+        return rect, 0, total
     reach = float(np.hypot(strips.offset_m[0], strips.offset_m[1])) + band_m + grid.cell_m
     cells = disk_cells(grid, rect.centre, reach)
     # the cells along the outline, each with the side it lies nearest beyond (or least inside) and its strip
@@ -264,7 +263,7 @@ def _refine_rectangle_once(points: PointHeights, grid: HeightGrid, lid_height, r
     on = ((beyond >= lo_m - _DEEPER_M - grid.cell_m) & (beyond <= band_m + grid.cell_m)
           & (index >= 0) & (index < strips.count[side]))
     if not on.any():
-        return rect, 0
+        return rect, 0, total
     strip_of_cell = np.full(grid.count.size + 1, -1, dtype=np.int64)
     strip_of_cell[cells[on, 0] * grid.count.shape[1] + cells[on, 1]] = strips.first[side[on]] + index[on]
     near = _points_of_cells(grid, cells[on])
@@ -286,14 +285,14 @@ def _refine_rectangle_once(points: PointHeights, grid: HeightGrid, lid_height, r
                                         stop_share=stop_share, inner_bins=inner_bins, skip=skip, wedge=False,
                                         shadowed=shadowed)
     if len(kept) < total // 3:
-        return rect, past_rim
+        return rect, past_rim, total
     side = strips.side[kept]
     edges = (rect.centre + (strips.offset_m[side] + edge)[:, None] * strips.normal[side]
              + strips.middle_m[kept, None] * strips.tangent[side])
     refined = rect.refit(edges, min_per_side=3)
     if refined is rect or max(abs(a - b) for a, b in zip(refined.sides_m, rect.sides_m)) > 2 * (band_m + inward_m):
-        return rect, past_rim
-    return refined, past_rim
+        return rect, past_rim, total
+    return refined, past_rim, total
 
 
 def _points_of_cells(grid: HeightGrid, cells: np.ndarray) -> np.ndarray:
