@@ -61,33 +61,62 @@ def test_stray_cells_are_small_patches_apart_from_the_view():
     assert not stray[5:50, 5:50].any()
 
 
-def square_filling_view(seed):
-    camera = Camera(height_m=0.62, pitch_deg=78.0)  # a 0.70 x 0.55 m view at the lid
-    scene = make_scene("square_cover", np.random.default_rng(seed), camera=camera, side_m=0.56, offset_m=-0.078,
-                       frame_width_m=0.11, gap_width_m=0.018)
+def cover_and_error(scene, points):
+    """The robust result, its first cover (which must exist) and that cover's relative height error."""
+    result = run_robust(points, CFG)
+    covers = [o for o in result.objects if o.type == "manhole_cover"]
+    assert covers, [(o.type, o.shape, o.height_m) for o in result.objects]
+    truth = scene.obj.true_height_m(scene)
+    return result, covers[0], abs(covers[0].height_m - truth) / truth
+
+
+def simulated(kind, seed, camera, **overrides):
+    """A scene of our simulator and its points, both drawn from ``seed``."""
+    scene = make_scene(kind, np.random.default_rng(seed), camera=camera, **overrides)
     points, _ = simulate_points(scene, camera, np.random.default_rng(seed))
     return scene, points
+
+
+def square_filling_view(seed):
+    camera = Camera(height_m=0.62, pitch_deg=78.0)  # a 0.70 x 0.55 m view at the lid
+    return simulated("square_cover", seed, camera, side_m=0.56, offset_m=-0.078, frame_width_m=0.11,
+                     gap_width_m=0.018)
 
 
 @pytest.mark.parametrize("seed", [0, 2, 4])
 def test_a_sunk_square_filling_a_low_view_is_measured_against_the_road(seed):
     scene, points = square_filling_view(seed)  # 7.6-7.7 cm: no object, 40.1 cm, no object before
-    result = run_robust(points, CFG)
-    truth = scene.obj.true_height_m(scene)
-    covers = [o for o in result.objects if o.type == "manhole_cover"]
-    assert covers and covers[0].shape == "square", [(o.type, o.shape) for o in result.objects]
-    assert abs(covers[0].height_m - truth) / truth < 0.08, (covers[0].height_m, truth)
+    _result, cover, error = cover_and_error(scene, points)
+    assert cover.shape == "square"
+    assert error < 0.08, (cover.height_m, error)
 
 
-def test_the_generalisation_sets_square_filling_the_view_from_0_62_m(generalisation):
-    """Seed 321, scene_0087: a square lid sunk 7.9 cm, road in strips at the sides (17 % of the points)."""
-    _kind, camera, scene, s = generalisation.scene_setup(87, 321)
+def raised_lid_holding_the_road(seed):
+    """A lid 4.5 cm up filling a low camera's view, the road seen beyond its rim on one side only."""
+    return simulated("cover_raised", seed, Camera(height_m=0.65, pitch_deg=83.0), radius_m=0.33, offset_m=0.045,
+                     centre_xy=(0.0, 0.08), frame_width_m=0.05, gap_width_m=0.01)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_a_raised_lid_that_holds_the_road_plane_is_measured_against_the_road_beyond_its_rim(seed):
+    scene, points = raised_lid_holding_the_road(seed)  # before: normal, a cover 0.01 cm (against its own plane)
+    result, cover, error = cover_and_error(scene, points)
+    assert result.status == "abnormal"
+    assert error < 0.08, (cover.height_m, error)
+
+
+@pytest.mark.parametrize(("seed", "index", "partial", "bound"), [
+    (321, 87, False, 0.05),  # a square lid sunk 7.9 cm from 0.62 m, road in strips at the sides (17 % of the
+                             # points): read 39.3 cm
+    (2026, 100, True, 0.08),  # a lid 4.4 cm up from 0.65 m, 28 % of it out of view, the road and frame beyond
+                              # its rim on one side: read 0.03 cm, normal
+])
+def test_the_generalisation_sets_lids_filling_a_low_view(generalisation, seed, index, partial, bound):
+    _kind, camera, scene, s = generalisation.scene_setup(index, seed)
     points, _ = generalisation.render(scene, camera, s)
-    result = run_robust(points, CFG)
-    truth = scene.obj.true_height_m(scene)
-    covers = [o for o in result.objects if o.type == "manhole_cover"]
-    assert covers, [(o.type, o.height_m) for o in result.objects]
-    assert abs(covers[0].height_m - truth) / truth < 0.05, (covers[0].height_m, truth)  # read 39.3 cm
+    result, cover, error = cover_and_error(scene, points)
+    assert result.status == "abnormal" and cover.partial == partial
+    assert error < bound, (cover.height_m, error)
 
 
 def test_degenerate_planes_do_not_break_the_road_choice():

@@ -12,16 +12,16 @@ import numpy as np
 
 @dataclass
 class Stopwatch:
-    """Milliseconds per named stage."""
+    """Milliseconds per named stage (summed over the blocks timed under one name)."""
 
     ms: dict[str, float] = field(default_factory=dict)
 
     @contextmanager
     def stage(self, name: str) -> Iterator[None]:
-        """Time the enclosed block under ``name``."""
+        """Time the enclosed block under ``name`` (added to what was timed under it before)."""
         start = time.perf_counter()
         yield
-        self.ms[name] = round((time.perf_counter() - start) * 1000.0, 3)
+        self.ms[name] = round(self.ms.get(name, 0.0) + (time.perf_counter() - start) * 1000.0, 3)
 
 
 @dataclass

@@ -1096,6 +1096,30 @@ def band_noise(residual: np.ndarray, side_ratio: float) -> float:
     return min(sigma, quiet) if loud > side_ratio * quiet else sigma
 
 
+@dataclass
+class RoadChoice:
+    """The road plane a frame is inspected over: the plane, a point on it (the map's origin), whether it is
+    the road around a lid (``road_plane``), and the share of the sampled points on it."""
+
+    plane: Plane
+    anchor: np.ndarray
+    around_lid: bool
+    fraction: float
+
+
+@dataclass
+class Inspection:
+    """One pass of the robust method over a road plane: its result and the maps it measured on."""
+
+    result: MethodResult
+    grid: HeightGrid
+    height: np.ndarray
+    threshold: float
+    #: the off-road regions' labels on the map, and the labels of the largest, largest first
+    labels: np.ndarray
+    order: list[int]
+
+
 def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> MethodResult:
     """Run the robust method on an (N, 3) cloud in metres (recentred); raises InputError on unusable input."""
     watch, counts = Stopwatch(), {"input": len(points)}
@@ -1106,10 +1130,28 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
             np.sort(rng.choice(len(pts), cfg.robust_plane_sample_points, replace=False))
         ]
         plane, inliers, around_lid = road_plane(sample, cfg, rng)
-        fraction = float(inliers.mean())
-        up = cfg.up if cfg.up != "auto" else ("z" if z_up else "sensor")
+        road = RoadChoice(plane, sample[inliers].mean(axis=0), around_lid, float(inliers.mean()))
+    up = cfg.up if cfg.up != "auto" else ("z" if z_up else "sensor")
+    first = inspect_over_road(pts, road, up, cfg, rng, watch, counts)
+    with watch.stage("regions"):
+        lid = road_on_a_lid(first, cfg)
+    if lid is None:
+        return first.result
+    # the plane taken for the road is a lid's: the road is the plane of what lies beyond its rim
+    with watch.stage("ransac"):
+        outside = road_beyond_lid(pts, sample, first, lid, cfg, rng)
+    if outside is None:
+        return first.result
+    return inspect_over_road(pts, outside, up, cfg, rng, watch, dict(counts)).result
+
+
+def inspect_over_road(pts: np.ndarray, road: RoadChoice, up: str, cfg: Config, rng: np.random.Generator,
+                      watch: Stopwatch, counts: dict[str, int]) -> Inspection:
+    """The robust method's steps after the road plane (docs/method.md, robust steps 2-14) over ``road``."""
+    plane, around_lid, fraction = road.plane, road.around_lid, road.fraction
+    with watch.stage("ransac"):
         plane = orient_up(plane, up=up)
-        rotation, translation = plane_frame(plane, sample[inliers].mean(axis=0))
+        rotation, translation = plane_frame(plane, road.anchor)
     with watch.stage("height_map"):
         q = to_plane_frame(pts, rotation, translation)
         x, y, h = q[:, 0], q[:, 1], q[:, 2]  # contiguous columns: q is column-major
@@ -1234,11 +1276,77 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
     objects = ([] if first is None else [first]) + [r.obj for r in regions if r.obj is not first]
     status, kind, value = decide_robust(objects, cfg)
     structure = max((o.height_m for o in objects), default=0.0)
-    return MethodResult(
+    result = MethodResult(
         points=pts, label=label, plane_xyz=q, normal=plane.normal, offset=plane.offset, inlier_fraction=fraction,
         rotation=rotation, translation=translation, structure_height_m=structure, objects=objects,
         status=status, anomaly_type=kind, height_m=value, counts=counts, timings_ms=watch.ms,
     )
+    return Inspection(result, grid, height, threshold, labels, order)
+
+
+def road_on_a_lid(inspection: Inspection, cfg: Config) -> CircleModel | None:
+    """The lid-sized circle that an off-road region's edge towards the road runs round, with the region outside
+    it and most of the road plane's cells inside: then the plane taken for the road is a lid's.
+
+    A low camera over a lid that fills most of the view, the road seen on one side only: the lid holds more
+    points than the road, and ``road_plane``, which tells the road by its lying round the lid or meeting
+    more of the view's border, keeps the lid (generalisation seed 2026 scene_0100: a lid 4.4 cm up read
+    0.03 cm, normal, against its own plane). The road and the frame beside the lid are then an off-road
+    region whose edge towards the "road" is the lid's rim, concave: a pothole's, a sunk lid's or a bump's
+    edge runs round the region or straight, not round the road.
+    """
+    grid, height = inspection.grid, inspection.height
+    on_road = grid.valid & (np.abs(height) <= inspection.threshold)
+    for label in inspection.order:
+        comp = inspection.labels == label
+        if comp.sum() < _quarter_lid_cells(grid, cfg):  # a piece of a gap ring or a blob, not the road beside a lid
+            continue
+        edges = edge_midpoints(grid, comp, on_road)
+        # the algebraic circle first (no iterations): a region that lies inside its edge (a pit, a sunk lid)
+        # goes at once
+        rough = CircleModel.from_estimate(edges, iterations=0, rounds=0) if len(edges) >= 10 else None
+        if rough is None or _share_inside(grid, comp, rough) > 0.25:
+            continue
+        circle = CircleModel.from_estimate(edges)
+        if (circle is None or not cfg.robust_cover_radius_min_m <= circle.radius_m <= cfg.cover_radius_max_m + grid.cell_m
+                or circle.rms_m > cfg.robust_circle_max_rms_fraction * circle.radius_m):
+            continue
+        if _share_inside(grid, comp, circle) <= 0.1 and _share_inside(grid, on_road, circle) >= 0.5:
+            return circle
+    return None
+
+
+def _share_inside(grid: HeightGrid, mask: np.ndarray, circle: CircleModel) -> float:
+    """The share of the cells of ``mask`` whose centres lie inside ``circle``."""
+    xy = grid.centres(np.argwhere(mask))
+    inside = np.hypot(xy[:, 0] - circle.centre[0], xy[:, 1] - circle.centre[1]) < circle.radius_m
+    return float(inside.mean()) if len(xy) else 0.0
+
+
+def _beyond_outline(grid: HeightGrid, outline: np.ndarray, cfg: Config) -> np.ndarray:
+    """The seen cells past half the step's band (the gap and the blur) outside a lid's outline and within the
+    road ring's reach of it."""
+    away = ndimage.distance_transform_edt(~outline) * grid.cell_m
+    return grid.valid & (away > 0.5 * cfg.robust_step_half_width_m) & (away <= cfg.robust_ring_outer_m)
+
+
+def road_beyond_lid(pts: np.ndarray, sample: np.ndarray, inspection: Inspection, lid: CircleModel, cfg: Config,
+                    rng: np.random.Generator) -> RoadChoice | None:
+    """The road plane of the points beyond a lid's circle (``road_on_a_lid``): RANSAC as in ``road_plane``, kept
+    if it is within 10 degrees of the lid's plane and holds 100 points or more (then it is the road around a
+    lid, ``RoadChoice.around_lid``)."""
+    grid = inspection.grid
+    beyond = grid.per_point(_beyond_outline(grid, _disk_mask(grid, lid.centre, lid.radius_m), cfg), False)
+    candidates = pts[beyond]
+    if len(candidates) > cfg.robust_plane_sample_points:
+        candidates = candidates[np.sort(rng.choice(len(candidates), cfg.robust_plane_sample_points, replace=False))]
+    if len(candidates) < 100:
+        return None
+    plane, inliers = ransac_plane(candidates, **_ransac_kwargs(cfg, rng, cfg.robust_plane_threshold_m))
+    if abs(float(plane.normal @ inspection.result.normal)) < np.cos(np.radians(10.0)) or inliers.sum() < 100:
+        return None
+    fraction = float((np.abs(plane.signed_distance(sample)) <= cfg.robust_plane_threshold_m).mean())
+    return RoadChoice(plane, candidates[inliers].mean(axis=0), True, fraction)
 
 
 def counts_as_object(obj: FoundObject) -> bool:
