@@ -77,6 +77,7 @@ class Config:
     robust_ring_sectors: int = 24
     robust_ring_max_weight: float = 4.0
     robust_lid_tolerance_m: float = 0.006
+    robust_lid_dish_m: float = 0.01
     robust_circle_max_rms_fraction: float = 0.04
     robust_min_rim_coverage_deg: float = 120.0
     robust_min_fill: float = 0.85
@@ -155,7 +156,7 @@ def _check(cfg: Config) -> Config:
         "robust_min_points_per_cell",
         "robust_max_height_m", "robust_object_threshold_m", "robust_lid_floor_m", "robust_min_object_area_m2",
         "robust_ring_outer_m", "robust_ring_sectors",
-        "robust_lid_tolerance_m", "robust_circle_max_rms_fraction", "square_side_max_m", "robust_rim_top_m",
+        "robust_lid_tolerance_m", "robust_lid_dish_m", "robust_circle_max_rms_fraction", "square_side_max_m", "robust_rim_top_m",
         "robust_gap_sigmas", "robust_noise_sigmas", "robust_other_sigmas", "robust_kerb_min_m", "robust_kerb_max_m",
         "robust_smooth_m", "robust_smooth_circle_rms_fraction", "robust_ring_block_m", "robust_trough_ring_sigmas",
         "robust_step_ring_sigmas", "robust_step_half_width_m", "robust_step_min_m",

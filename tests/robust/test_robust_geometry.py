@@ -80,6 +80,20 @@ def test_irregular_pit_is_other():
     assert (result.status, result.anomaly_type) == ("abnormal", "other")
 
 
+@pytest.mark.parametrize(("sag_m", "kind"), [(0.014, "other"), (0.0, "manhole_cover")])
+def test_a_round_pit_whose_floor_bowls_is_not_a_lid(sag_m, kind):
+    # a pit of a lid's size and outline, 4 cm deep at its centre: with its floor 1.4 cm higher at the edge (a
+    # bowl) it is no rigid lid (the covers of seven sets dish by at most 4.4 mm) and is measured on its floor;
+    # flat, it is a sunk lid's shape. Before, the bowl read a cover 3.4 cm (a plane through it)
+    x, y, z = road(seed=6)
+    r = np.hypot(x, y - 0.1)
+    z = z.copy()
+    z[r <= 0.25] += -0.04 + sag_m * (r[r <= 0.25] / 0.25) ** 2
+    result = run_robust(cloud(x, y, z), CFG, z_up=True)
+    assert (result.status, result.anomaly_type) == ("abnormal", kind)
+    assert abs(result.height_m - 0.04) < 0.003, result.height_m
+
+
 def test_flat_road_is_normal_none():
     x, y, z = road(noise=0.002, seed=5)
     result = run_robust(cloud(x, y, z + 0.01 * x), CFG, z_up=True)  # 1 % cross slope

@@ -201,3 +201,21 @@ def test_a_ring_of_road_cut_on_one_side_gives_the_plane_of_the_whole_ring():
     balanced = fit_height_plane(xy, h[seen], weight, rounds=0, centre=np.zeros(2))
     plain_off, balanced_off = abs(plain.coef[2] - whole.coef[2]), abs(balanced.coef[2] - whole.coef[2])
     assert balanced_off < 0.75 * plain_off, (plain_off, balanced_off)
+
+
+def test_dish_sag_reads_a_bowl_and_a_dome_whatever_the_tilt_and_a_plane_as_zero():
+    from manholescan.measure.planes import dish_sag
+
+    rng = np.random.default_rng(3)
+    g = np.arange(-0.25, 0.255, 0.01)
+    x, y = (a.ravel() for a in np.meshgrid(g, g))
+    inside = np.hypot(x, y) <= 0.25
+    xy = np.c_[x, y][inside] + [0.4, -0.1]
+    centre, radius = np.array([0.4, -0.1]), 0.27
+    tilt = 0.03 * (xy[:, 0] - 0.4) - 0.02 * (xy[:, 1] + 0.1) - 0.05  # 1.7 deg, 5 cm down
+    rho2 = ((xy - centre) ** 2).sum(axis=1)
+    noise = rng.normal(0, 0.002, len(xy))
+    for sag in (0.0, 0.014, -0.008):
+        value, se = dish_sag(xy, tilt + sag * rho2 / radius**2 + noise, centre, radius)
+        assert abs(value - sag) < 3 * se + 1e-4 and se < 0.001, (sag, value, se)
+    assert dish_sag(xy[:4], tilt[:4], centre, radius) == (0.0, float("inf"))

@@ -110,6 +110,25 @@ def _slope_error(normal: np.ndarray, weight: np.ndarray, residual: np.ndarray) -
     return float(np.sqrt(max(0.0, 0.5 * (p + r) + np.hypot(0.5 * (p - r), q))))
 
 
+def dish_sag(xy: np.ndarray, h: np.ndarray, centre: np.ndarray, radius_m: float) -> tuple[float, float]:
+    """How far a surface rises (+) or falls (-) beyond its plane from ``centre`` to ``radius_m``, and its standard error.
+
+    The least-squares h = a x + b y + c + k rho^2 (rho: the distance from ``centre``) gives k radius^2: a plane
+    is 0, a bowl positive, a dome negative, whatever its tilt. (0, inf) under five cells.
+    """
+    local = np.asarray(xy, dtype=np.float64) - np.asarray(centre, dtype=np.float64)
+    if len(local) < 5:
+        return 0.0, float("inf")
+    design = np.c_[local, np.ones(len(local)), (local**2).sum(axis=1) / radius_m**2]
+    coef, *_ = np.linalg.lstsq(design, h, rcond=None)
+    residual = h - design @ coef
+    try:
+        covariance = np.linalg.inv(design.T @ design) * float(residual @ residual) / (len(h) - 4)
+    except np.linalg.LinAlgError:
+        return 0.0, float("inf")
+    return float(coef[3]), float(np.sqrt(max(covariance[3, 3], 0.0)))
+
+
 def split_slope_spread(xy: np.ndarray, h: np.ndarray, *, centre: np.ndarray, min_cells: int = 20) -> float:
     """Half the slope difference of the trimmed planes of the two halves of the cells, split across their long axis.
 

@@ -25,7 +25,7 @@ from ..detect.ring import (RingVote, block_any, block_sum, outline_distance, ref
                            strongest_ring, strongest_square, strongest_step_ring, strongest_trough_ring)
 from ..detect.shapes import CircleModel, RectangleModel
 from ..measure.height import top_level
-from ..measure.planes import LocalPlane, angular_weights, fit_height_plane, split_slope_spread
+from ..measure.planes import LocalPlane, angular_weights, dish_sag, fit_height_plane, split_slope_spread
 from ..segment import orient_up, plane_frame, ransac_plane, to_plane_frame
 from ..segment.cells import (EIGHT, bounding_window, disk, disk_cells, hull_cell_count, hull_mask, hull_share,
                              label_sizes, seen_near, span_m)
@@ -218,6 +218,19 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     rim = {"tolerance_m": max(0.01, cfg.robust_lid_tolerance_m), "top_m": cfg.robust_rim_top_m,
            "stop_share": cfg.robust_rim_stop_share, "noise_sigmas": cfg.robust_noise_sigmas, "inward_m": blur_m,
            "road_step": road_step, "skip_at": skip_at, "shadowed_at": shadowed_at}
+    def dished(centre_xy: np.ndarray, radius_m: float) -> bool:
+        # a lid is rigid and flat: a floor that bowls (or a top that domes) by more than robust_lid_dish_m from
+        # its centre to its rim is a pit's or a bump's. Read on the cells on the lid's plane (as the fill counts
+        # them) two cells inside the rim, where they fill that disk's seen cells (robust_min_fill): on part of
+        # a disk a bowl is a tilt as much
+        disk_ij = disk_cells(grid, centre_xy, radius_m - 2 * cell)
+        seen_ij = disk_ij[valid[tuple(disk_ij.T)]] if len(disk_ij) else disk_ij
+        on_ij = seen_ij[~off_lid[tuple(seen_ij.T)]]
+        if len(on_ij) < cfg.robust_min_fill * len(seen_ij):
+            return False
+        sag, se = dish_sag(grid.centres(on_ij), local[tuple(on_ij.T)], centre_xy, radius_m)
+        return abs(sag) > max(cfg.robust_lid_dish_m, 3.0 * se)
+
     circle = CircleModel.from_estimate(edges) if len(edges) >= 10 else None
     shape, outline_xy = "irregular", None
     if circle is not None:
@@ -237,6 +250,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
             and rim_coverage_deg(edges, circle.centre) >= cfg.robust_min_rim_coverage_deg
             and fill >= cfg.robust_min_fill
             and spill <= 1.0 - cfg.robust_min_fill
+            and not dished(circle.centre, circle.radius_m)
         )
         if is_circle:
             if points is not None:
@@ -251,7 +265,8 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     if rect is not None:
         long_side, short_side = rect.sides_m
         if (cfg.square_side_min_m <= short_side and long_side <= cfg.square_side_max_m
-                and long_side <= 1.15 * short_side and _rectangle_fill(grid, rect, lid) >= 0.9):
+                and long_side <= 1.15 * short_side and _rectangle_fill(grid, rect, lid) >= 0.9
+                and not dished(rect.centre, 0.5 * short_side)):
             # the type is judged on the rectangle around every edge; the outline is the sides' fit
             fitted = rect.refit(edges) if len(edges) >= 10 else rect
             if min(fitted.sides_m) >= 0.9 * short_side:
