@@ -119,14 +119,16 @@ def dish_sag(xy: np.ndarray, h: np.ndarray, centre: np.ndarray, radius_m: float)
     local = np.asarray(xy, dtype=np.float64) - np.asarray(centre, dtype=np.float64)
     if len(local) < 5:
         return 0.0, float("inf")
-    design = np.c_[local, np.ones(len(local)), (local**2).sum(axis=1) / radius_m**2]
-    coef, *_ = np.linalg.lstsq(design, h, rcond=None)
-    residual = h - design @ coef
-    try:
-        covariance = np.linalg.inv(design.T @ design) * float(residual @ residual) / (len(h) - 4)
+    h = np.asarray(h, dtype=np.float64)
+    x, y = local[:, 0], local[:, 1]
+    columns = np.vstack([x, y, np.ones(len(h)), (x * x + y * y) / radius_m**2])  # the design, transposed
+    try:  # the 4 x 4 normal equations: centred coordinates keep them well conditioned
+        inverse = np.linalg.inv(columns @ columns.T)
     except np.linalg.LinAlgError:
         return 0.0, float("inf")
-    return float(coef[3]), float(np.sqrt(max(covariance[3, 3], 0.0)))
+    coef = inverse @ (columns @ h)
+    residual = h - coef @ columns
+    return float(coef[3]), float(np.sqrt(max(inverse[3, 3] * float(residual @ residual) / (len(h) - 4), 0.0)))
 
 
 def split_slope_spread(xy: np.ndarray, h: np.ndarray, *, centre: np.ndarray, min_cells: int = 20) -> float:
