@@ -218,6 +218,7 @@ def _measure_window(grid: HeightGrid, height: np.ndarray, filled: np.ndarray, ot
     rim = {"tolerance_m": max(0.01, cfg.robust_lid_tolerance_m), "top_m": cfg.robust_rim_top_m,
            "stop_share": cfg.robust_rim_stop_share, "noise_sigmas": cfg.robust_noise_sigmas, "inward_m": blur_m,
            "road_step": road_step, "skip_at": skip_at, "shadowed_at": shadowed_at}
+
     def dished(centre_xy: np.ndarray, radius_m: float) -> bool:
         # a lid is rigid and flat: a floor that bowls (or a top that domes) by more than robust_lid_dish_m from
         # its centre to its rim is a pit's or a bump's. Read on the cells on the lid's plane (as the fill counts
