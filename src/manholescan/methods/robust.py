@@ -895,6 +895,19 @@ def _ransac_kwargs(cfg: Config, rng: np.random.Generator, threshold_m: float) ->
             "confidence": cfg.ransac_confidence, "rng": rng}
 
 
+def _plane_sample(points: np.ndarray, cfg: Config, rng: np.random.Generator) -> np.ndarray:
+    """At most ``robust_plane_sample_points`` of the points, drawn without replacement and kept in order."""
+    if len(points) <= cfg.robust_plane_sample_points:
+        return points
+    return points[np.sort(rng.choice(len(points), cfg.robust_plane_sample_points, replace=False))]
+
+
+def _may_be_the_road(normal: np.ndarray, candidate: Plane, inliers: np.ndarray) -> bool:
+    """Whether a second plane may be the road instead of the first (of unit ``normal``): within 10 degrees of
+    it (a lid is set parallel to the road) and on 100 points or more."""
+    return abs(float(normal @ candidate.normal)) >= np.cos(np.radians(10.0)) and int(inliers.sum()) >= 100
+
+
 def road_plane(sample: np.ndarray, cfg: Config, rng: np.random.Generator) -> tuple[Plane, np.ndarray, bool]:
     """The road plane, its inliers, and whether it is the road around a lid (else the largest plane).
 
@@ -913,7 +926,7 @@ def road_plane(sample: np.ndarray, cfg: Config, rng: np.random.Generator) -> tup
     second, rest_in = ransac_plane(sample[rest], **kwargs)
     second_in = np.zeros(len(sample), dtype=bool)
     second_in[rest[rest_in]] = True
-    if abs(float(first.normal @ second.normal)) < np.cos(np.radians(10.0)) or second_in.sum() < 100:
+    if not _may_be_the_road(first.normal, second, second_in):
         return first, inliers, False
     rotation, translation = plane_frame(first, sample[inliers].mean(axis=0))
     xy = to_plane_frame(sample, rotation, translation)[:, :2]
@@ -1142,9 +1155,7 @@ def run_robust(points: np.ndarray, cfg: Config, *, z_up: bool = False) -> Method
     rng = np.random.default_rng(cfg.seed)
     pts = check_points(points, minimum=cfg.robust_min_points, stage="robust")
     with watch.stage("ransac"):
-        sample = pts if len(pts) <= cfg.robust_plane_sample_points else pts[
-            np.sort(rng.choice(len(pts), cfg.robust_plane_sample_points, replace=False))
-        ]
+        sample = _plane_sample(pts, cfg, rng)
         plane, inliers, around_lid = road_plane(sample, cfg, rng)
         road = RoadChoice(plane, sample[inliers].mean(axis=0), around_lid, float(inliers.mean()))
     up = cfg.up if cfg.up != "auto" else ("z" if z_up else "sensor")
@@ -1339,27 +1350,20 @@ def _share_inside(grid: HeightGrid, mask: np.ndarray, circle: CircleModel) -> fl
     return float(inside.mean()) if len(xy) else 0.0
 
 
-def _beyond_outline(grid: HeightGrid, outline: np.ndarray, cfg: Config) -> np.ndarray:
-    """The seen cells past half the step's band (the gap and the blur) outside a lid's outline and within the
-    road ring's reach of it."""
-    away = ndimage.distance_transform_edt(~outline) * grid.cell_m
-    return grid.valid & (away > 0.5 * cfg.robust_step_half_width_m) & (away <= cfg.robust_ring_outer_m)
-
-
 def road_beyond_lid(pts: np.ndarray, sample: np.ndarray, inspection: Inspection, lid: CircleModel, cfg: Config,
                     rng: np.random.Generator) -> RoadChoice | None:
     """The road plane of the points beyond a lid's circle (``road_on_a_lid``): RANSAC as in ``road_plane``, kept
     if it is within 10 degrees of the lid's plane and holds 100 points or more (then it is the road around a
     lid, ``RoadChoice.around_lid``)."""
     grid = inspection.grid
-    beyond = grid.per_point(_beyond_outline(grid, _disk_mask(grid, lid.centre, lid.radius_m), cfg), False)
-    candidates = pts[beyond]
-    if len(candidates) > cfg.robust_plane_sample_points:
-        candidates = candidates[np.sort(rng.choice(len(candidates), cfg.robust_plane_sample_points, replace=False))]
+    # the seen cells past half the step's band (the gap and the blur) outside the circle, within the ring's reach
+    away = ndimage.distance_transform_edt(~_disk_mask(grid, lid.centre, lid.radius_m)) * grid.cell_m
+    beyond = grid.valid & (away > 0.5 * cfg.robust_step_half_width_m) & (away <= cfg.robust_ring_outer_m)
+    candidates = _plane_sample(pts[grid.per_point(beyond, False)], cfg, rng)
     if len(candidates) < 100:
         return None
     plane, inliers = ransac_plane(candidates, **_ransac_kwargs(cfg, rng, cfg.robust_plane_threshold_m))
-    if abs(float(plane.normal @ inspection.result.normal)) < np.cos(np.radians(10.0)) or inliers.sum() < 100:
+    if not _may_be_the_road(inspection.result.normal, plane, inliers):
         return None
     fraction = float((np.abs(plane.signed_distance(sample)) <= cfg.robust_plane_threshold_m).mean())
     return RoadChoice(plane, candidates[inliers].mean(axis=0), True, fraction)
